@@ -1,0 +1,236 @@
+//! Hull fitting: what a cluster carries while it is being merged (its *shape*), the cost
+//! of merging two (the surface area of the merged hull), and the final hull of a node.
+//!
+//! For oriented boxes the shape is the cluster's exact extent in each of the fixed
+//! rotations ([`FIXED_ROTATIONS`]). Merging is a componentwise min/max, and the merge cost
+//! is the smallest surface area over those rotations: the OBB surface area over the fixed
+//! set, exact for the whole subtree, never inherited from a child. The final hull of a node
+//! also tries its children's frames (where thin slanted geometry keeps its own orientation
+//! up the tree), with the children's extents bounded by their vertices (leaves) or their
+//! hulls' support functions (inner nodes), and keeps the axis aligned frame unless an
+//! oriented one is clearly smaller.
+
+use crate::geom::rotations::{fixed_frames, Frame, FIXED_ROTATIONS, IDENTITY};
+use crate::geom::{fmax, fmin, Aabb, Hull, Obb};
+use glam::Vec3;
+
+/// A child given to [`Fitter::parent_hull`]: its final hull and, for a leaf, its triangle.
+pub(crate) struct Child<'a, H> {
+    pub hull: &'a H,
+    pub tri: Option<&'a [Vec3; 3]>,
+}
+
+/// Everything a builder needs to know about a hull type.
+pub(crate) trait Fitter: Sync {
+    /// What a cluster carries while merging.
+    type Shape: Clone + Send + Sync;
+    /// The final hull type.
+    type Hull: Hull;
+    fn leaf_shape(&self, tri: &[Vec3; 3]) -> Self::Shape;
+    fn leaf_hull(&self, tri: &[Vec3; 3]) -> Self::Hull;
+    fn merge(&self, a: &Self::Shape, b: &Self::Shape) -> Self::Shape;
+    /// Surface area of the hull of the union of two clusters.
+    fn merged_cost(&self, a: &Self::Shape, b: &Self::Shape) -> f32;
+    /// The final hull of a node whose subtree's shape is `merged`.
+    fn parent_hull(&self, merged: &Self::Shape, a: Child<Self::Hull>, b: Child<Self::Hull>) -> Self::Hull;
+}
+
+/// Axis aligned boxes: the shape is the box.
+pub(crate) struct AabbFitter;
+
+impl Fitter for AabbFitter {
+    type Shape = Aabb;
+    type Hull = Aabb;
+    fn leaf_shape(&self, tri: &[Vec3; 3]) -> Aabb {
+        Aabb::from_points(tri)
+    }
+    fn leaf_hull(&self, tri: &[Vec3; 3]) -> Aabb {
+        Aabb::from_points(tri)
+    }
+    #[inline]
+    fn merge(&self, a: &Aabb, b: &Aabb) -> Aabb {
+        a.union(b)
+    }
+    #[inline]
+    fn merged_cost(&self, a: &Aabb, b: &Aabb) -> f32 {
+        let e = Vec3::new(
+            fmax(a.max.x, b.max.x) - fmin(a.min.x, b.min.x),
+            fmax(a.max.y, b.max.y) - fmin(a.min.y, b.min.y),
+            fmax(a.max.z, b.max.z) - fmin(a.min.z, b.min.z),
+        );
+        2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+    }
+    fn parent_hull(&self, merged: &Aabb, _: Child<Aabb>, _: Child<Aabb>) -> Aabb {
+        *merged
+    }
+}
+
+const K: usize = FIXED_ROTATIONS;
+
+/// A cluster's extents in each fixed rotation: `lo[axis][k]`, `hi[axis][k]`.
+#[derive(Clone, Debug)]
+pub(crate) struct FrameExtents {
+    lo: [[f32; K]; 3],
+    hi: [[f32; K]; 3],
+}
+
+impl FrameExtents {
+    /// Surface area in fixed frame k (without the factor 2).
+    #[inline(always)]
+    fn half_area(&self, k: usize) -> f32 {
+        let ex = self.hi[0][k] - self.lo[0][k];
+        let ey = self.hi[1][k] - self.lo[1][k];
+        let ez = self.hi[2][k] - self.lo[2][k];
+        ex * ey + ey * ez + ez * ex
+    }
+}
+
+/// Oriented boxes fitted over the fixed rotations and the children's frames.
+pub(crate) struct ObbFitter {
+    frames: &'static [Frame; K],
+    keep_aabb_ratio: f32,
+}
+
+impl ObbFitter {
+    pub fn new(keep_aabb_ratio: f32) -> Self {
+        Self {
+            frames: fixed_frames(),
+            keep_aabb_ratio,
+        }
+    }
+
+    /// Bounds of a child in `frame`: exact from its corners for a leaf, from the support
+    /// function of its hull otherwise (conservative).
+    fn child_bounds(frame: &Frame, c: &Child<Obb>, lo: &mut Vec3, hi: &mut Vec3) {
+        match c.tri {
+            Some(t) => {
+                for p in t {
+                    let l = Vec3::new(frame[0].dot(*p), frame[1].dot(*p), frame[2].dot(*p));
+                    *lo = lo.min(l);
+                    *hi = hi.max(l);
+                }
+            }
+            None => {
+                for i in 0..3 {
+                    let a = frame[i];
+                    let mid = a.dot(c.hull.center);
+                    let r = c.hull.half.x * a.dot(c.hull.axes[0]).abs()
+                        + c.hull.half.y * a.dot(c.hull.axes[1]).abs()
+                        + c.hull.half.z * a.dot(c.hull.axes[2]).abs();
+                    lo[i] = lo[i].min(mid - r);
+                    hi[i] = hi[i].max(mid + r);
+                }
+            }
+        }
+    }
+}
+
+fn box_half_area(lo: Vec3, hi: Vec3) -> f32 {
+    let e = hi - lo;
+    e.x * e.y + e.y * e.z + e.z * e.x
+}
+
+/// The triangle's own frame: x along its longest edge, z along its normal.
+fn triangle_frame(t: &[Vec3; 3]) -> Option<Frame> {
+    let e = [t[1] - t[0], t[2] - t[1], t[0] - t[2]];
+    let i = (0..3)
+        .max_by(|&a, &b| e[a].length_squared().total_cmp(&e[b].length_squared()))
+        .unwrap_or(0);
+    let x = e[i].try_normalize()?;
+    let z = e[0].cross(e[1]).try_normalize()?;
+    let y = z.cross(x).try_normalize()?;
+    // Re-derive z so the frame is orthonormal to rounding.
+    Some([x, y, x.cross(y)])
+}
+
+impl Fitter for ObbFitter {
+    type Shape = FrameExtents;
+    type Hull = Obb;
+
+    fn leaf_shape(&self, tri: &[Vec3; 3]) -> FrameExtents {
+        let mut s = FrameExtents {
+            lo: [[f32::INFINITY; K]; 3],
+            hi: [[f32::NEG_INFINITY; K]; 3],
+        };
+        for (k, f) in self.frames.iter().enumerate() {
+            for p in tri {
+                for a in 0..3 {
+                    let d = f[a].dot(*p);
+                    s.lo[a][k] = s.lo[a][k].min(d);
+                    s.hi[a][k] = s.hi[a][k].max(d);
+                }
+            }
+        }
+        s
+    }
+
+    fn leaf_hull(&self, tri: &[Vec3; 3]) -> Obb {
+        match triangle_frame(tri) {
+            Some(f) => Obb::fit(f, tri),
+            None => Obb::fit(IDENTITY, tri),
+        }
+    }
+
+    fn merge(&self, a: &FrameExtents, b: &FrameExtents) -> FrameExtents {
+        let mut s = a.clone();
+        for ax in 0..3 {
+            for k in 0..K {
+                s.lo[ax][k] = fmin(a.lo[ax][k], b.lo[ax][k]);
+                s.hi[ax][k] = fmax(a.hi[ax][k], b.hi[ax][k]);
+            }
+        }
+        s
+    }
+
+    #[inline]
+    fn merged_cost(&self, a: &FrameExtents, b: &FrameExtents) -> f32 {
+        let mut best = f32::INFINITY;
+        for k in 0..K {
+            let ex = fmax(a.hi[0][k], b.hi[0][k]) - fmin(a.lo[0][k], b.lo[0][k]);
+            let ey = fmax(a.hi[1][k], b.hi[1][k]) - fmin(a.lo[1][k], b.lo[1][k]);
+            let ez = fmax(a.hi[2][k], b.hi[2][k]) - fmin(a.lo[2][k], b.lo[2][k]);
+            best = fmin(best, ex * ey + ey * ez + ez * ex);
+        }
+        2.0 * best
+    }
+
+    fn parent_hull(&self, m: &FrameExtents, a: Child<Obb>, b: Child<Obb>) -> Obb {
+        let aabb_area = m.half_area(0);
+        let (mut best_k, mut best_area) = (0, aabb_area);
+        for k in 1..K {
+            let area = m.half_area(k);
+            if area < best_area {
+                best_k = k;
+                best_area = area;
+            }
+        }
+        let corner = |k: usize| {
+            (
+                Vec3::new(m.lo[0][k], m.lo[1][k], m.lo[2][k]),
+                Vec3::new(m.hi[0][k], m.hi[1][k], m.hi[2][k]),
+            )
+        };
+        let (mut frame, (mut lo, mut hi)) = (self.frames[best_k], corner(best_k));
+        for c in [&a, &b] {
+            let f = c.hull.axes;
+            if f == IDENTITY {
+                continue;
+            }
+            let (mut clo, mut chi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+            Self::child_bounds(&f, &a, &mut clo, &mut chi);
+            Self::child_bounds(&f, &b, &mut clo, &mut chi);
+            let area = box_half_area(clo, chi);
+            if area < best_area {
+                best_area = area;
+                frame = f;
+                lo = clo;
+                hi = chi;
+            }
+        }
+        if best_area > self.keep_aabb_ratio * aabb_area {
+            frame = IDENTITY;
+            (lo, hi) = corner(0);
+        }
+        Obb::from_frame_bounds(frame, lo, hi)
+    }
+}

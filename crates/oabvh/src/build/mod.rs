@@ -1,0 +1,69 @@
+//! Builders. All produce the same flat [`Bvh`](crate::Bvh): one triangle per leaf, nodes
+//! depth first, hulls of the requested kind.
+
+mod cluster;
+mod fit;
+mod morton;
+mod options;
+mod ploc;
+mod reference;
+mod sah;
+mod tree;
+
+pub use options::{BuildOptions, Builder, Progress};
+
+use crate::bvh::{Bvh, HullKind, Hulls};
+use crate::mesh::Mesh;
+use fit::{AabbFitter, Fitter, ObbFitter};
+use glam::Vec3;
+use std::fmt;
+
+/// Why a build was refused.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BuildError(pub String);
+
+impl fmt::Display for BuildError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BuildError {}
+
+fn run<F: Fitter>(f: &F, tris: &[[Vec3; 3]], prepared: &[[Vec3; 3]], opts: &BuildOptions, wrap: fn(Vec<F::Hull>) -> Hulls) -> Bvh {
+    let tree = match opts.builder {
+        Builder::Ploc => ploc::build(f, tris, opts),
+        Builder::Reference => reference::build(f, tris, opts),
+        Builder::Sah => sah::build(f, tris, opts),
+    };
+    let bvh = tree.flatten(prepared, wrap);
+    opts.report(1.0);
+    bvh
+}
+
+/// Builds a hierarchy over `mesh` with `opts`. Runs on the current rayon thread pool.
+pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, BuildError> {
+    if mesh.is_empty() {
+        return Err(BuildError(format!("{}: the mesh has no triangles", mesh.name)));
+    }
+    if opts.builder == Builder::Reference && mesh.len() > opts.reference_max_triangles {
+        return Err(BuildError(format!(
+            "{}: the reference builder is quadratic per round and accepts at most {} triangles; this mesh has {} (use --builder ploc)",
+            mesh.name,
+            opts.reference_max_triangles,
+            mesh.len()
+        )));
+    }
+    let tris: Vec<[Vec3; 3]> = (0..mesh.len()).map(|i| mesh.triangle(i)).collect();
+    let prepared: Vec<[Vec3; 3]> = tris.iter().map(|&t| crate::mesh::prepared_triangle(t)).collect();
+    Ok(match opts.hull {
+        HullKind::Aabb => run(&AabbFitter, &tris, &prepared, opts, Hulls::Aabb),
+        HullKind::Obb => run(
+            &ObbFitter::new(opts.obb_keep_aabb_ratio),
+            &tris,
+            &prepared,
+            opts,
+            Hulls::Obb,
+        ),
+    })
+}

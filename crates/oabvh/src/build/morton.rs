@@ -1,0 +1,60 @@
+//! Morton codes: 21 bits per axis of each centroid within the centroids' bounding box.
+
+use crate::geom::Aabb;
+use glam::Vec3;
+use rayon::prelude::*;
+
+fn spread21(v: u64) -> u64 {
+    let mut x = v & 0x1f_ffff;
+    x = (x | x << 32) & 0x1f00000000ffff;
+    x = (x | x << 16) & 0x1f0000ff0000ff;
+    x = (x | x << 8) & 0x100f00f00f00f00f;
+    x = (x | x << 4) & 0x10c30c30c30c30c3;
+    x = (x | x << 2) & 0x1249249249249249;
+    x
+}
+
+/// The 63-bit Morton code of `p` in `bounds`.
+pub(crate) fn code(p: Vec3, bounds: &Aabb) -> u64 {
+    let ext = bounds.extent();
+    let scale = |v: f32, lo: f32, e: f32| -> u64 {
+        if e > 0.0 {
+            (((v - lo) / e) * 2_097_151.0).clamp(0.0, 2_097_151.0) as u64
+        } else {
+            0
+        }
+    };
+    let x = scale(p.x, bounds.min.x, ext.x);
+    let y = scale(p.y, bounds.min.y, ext.y);
+    let z = scale(p.z, bounds.min.z, ext.z);
+    spread21(x) | spread21(y) << 1 | spread21(z) << 2
+}
+
+/// Indices of `points` sorted by Morton code, ties by index: deterministic.
+pub(crate) fn sorted_order(points: &[Vec3]) -> Vec<u32> {
+    let bounds = Aabb::from_points(points);
+    let mut keyed: Vec<(u64, u32)> = points
+        .par_iter()
+        .enumerate()
+        .map(|(i, &p)| (code(p, &bounds), i as u32))
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_interleave_axes() {
+        let b = Aabb {
+            min: Vec3::ZERO,
+            max: Vec3::ONE,
+        };
+        assert_eq!(code(Vec3::ZERO, &b), 0);
+        assert_eq!(code(Vec3::new(1.0, 0.0, 0.0), &b), spread21(0x1f_ffff));
+        assert_eq!(code(Vec3::ONE, &b), (1u64 << 63) - 1);
+        assert!(code(Vec3::new(0.0, 0.0, 0.6), &b) > code(Vec3::new(0.4, 0.4, 0.4), &b));
+    }
+}

@@ -1,0 +1,108 @@
+use crate::bvh::HullKind;
+use std::fmt;
+use std::str::FromStr;
+use std::sync::Arc;
+
+/// Which algorithm builds the hierarchy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Builder {
+    /// PLOC: Morton-sorted clusters, windowed nearest-neighbour search, mutual pairs merge.
+    Ploc,
+    /// Exact agglomerative clustering: every cluster searches all others. Quadratic per
+    /// round; for small meshes and as the quality reference.
+    Reference,
+    /// Top-down binned SAH over triangle centroids: the conventional baseline.
+    Sah,
+}
+
+impl Builder {
+    /// The lower-case name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Builder::Ploc => "ploc",
+            Builder::Reference => "reference",
+            Builder::Sah => "sah",
+        }
+    }
+}
+
+impl fmt::Display for Builder {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Builder {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "ploc" => Ok(Builder::Ploc),
+            "reference" => Ok(Builder::Reference),
+            "sah" => Ok(Builder::Sah),
+            _ => Err(format!("unknown builder '{s}' (expected ploc, reference or sah)")),
+        }
+    }
+}
+
+/// A callback told the fraction of the build done, from 0 to 1.
+pub type Progress = Arc<dyn Fn(f32) + Send + Sync>;
+
+/// How to build a hierarchy.
+#[derive(Clone)]
+pub struct BuildOptions {
+    /// The algorithm.
+    pub builder: Builder,
+    /// The hull type.
+    pub hull: HullKind,
+    /// PLOC: how many neighbours on each side, in Morton order, a cluster looks at.
+    pub ploc_radius: usize,
+    /// OBB: a node keeps the axis aligned frame unless an oriented one has at most this
+    /// fraction of its surface area.
+    pub obb_keep_aabb_ratio: f32,
+    /// Reference builder: refuse meshes with more triangles than this (it is quadratic).
+    pub reference_max_triangles: usize,
+    /// Called now and then with the fraction done.
+    pub progress: Option<Progress>,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        Self {
+            builder: Builder::Ploc,
+            hull: HullKind::Obb,
+            ploc_radius: 16,
+            obb_keep_aabb_ratio: 0.9,
+            reference_max_triangles: 20_000,
+            progress: None,
+        }
+    }
+}
+
+impl fmt::Debug for BuildOptions {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("BuildOptions")
+            .field("builder", &self.builder)
+            .field("hull", &self.hull)
+            .field("ploc_radius", &self.ploc_radius)
+            .field("obb_keep_aabb_ratio", &self.obb_keep_aabb_ratio)
+            .field("reference_max_triangles", &self.reference_max_triangles)
+            .finish_non_exhaustive()
+    }
+}
+
+impl BuildOptions {
+    /// Options for a builder and hull, everything else default.
+    pub fn new(builder: Builder, hull: HullKind) -> Self {
+        Self {
+            builder,
+            hull,
+            ..Self::default()
+        }
+    }
+
+    pub(crate) fn report(&self, fraction: f32) {
+        if let Some(p) = &self.progress {
+            p(fraction.clamp(0.0, 1.0));
+        }
+    }
+}

@@ -1,0 +1,13 @@
+//! The exact agglomerative builder of the design report (after Walter et al. 2008): every
+//! loose cluster picks, among all others, the partner whose merged hull has the least
+//! surface area; mutual pairs merge; repeat until one root is left. Quadratic per round.
+
+use super::cluster::{cluster, Search};
+use super::fit::Fitter;
+use super::tree::BuildTree;
+use super::BuildOptions;
+use glam::Vec3;
+
+pub(crate) fn build<F: Fitter>(f: &F, tris: &[[Vec3; 3]], opts: &BuildOptions) -> BuildTree<F::Hull> {
+    cluster(f, tris, (0..tris.len() as u32).collect(), Search::All, opts)
+}

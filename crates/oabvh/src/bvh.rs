@@ -1,0 +1,289 @@
+//! The flat hierarchy every builder produces and every consumer reads.
+
+use crate::geom::{Aabb, Hull, Obb};
+use crate::mesh::Mesh;
+use glam::Vec3;
+use std::fmt;
+use std::str::FromStr;
+
+/// Which kind of hull the nodes have.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum HullKind {
+    /// Axis aligned boxes.
+    Aabb,
+    /// Oriented boxes, each fitted to its whole subtree.
+    Obb,
+}
+
+impl HullKind {
+    /// The lower-case name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            HullKind::Aabb => "aabb",
+            HullKind::Obb => "obb",
+        }
+    }
+}
+
+impl fmt::Display for HullKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for HullKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "aabb" => Ok(HullKind::Aabb),
+            "obb" => Ok(HullKind::Obb),
+            _ => Err(format!("unknown hull '{s}' (expected obb or aabb)")),
+        }
+    }
+}
+
+/// One node: a leaf holds `count ≥ 1` triangles starting at `first` (in the hierarchy's
+/// triangle order); an inner node has `count == 0` and children `first` and `first + 1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[repr(C)]
+pub struct Node {
+    /// First child (inner) or first triangle (leaf).
+    pub first: u32,
+    /// Number of triangles; 0 for an inner node.
+    pub count: u32,
+}
+
+impl Node {
+    /// Whether the node is a leaf.
+    #[inline]
+    pub fn is_leaf(&self) -> bool {
+        self.count > 0
+    }
+}
+
+/// The hulls of all nodes, one per node, of one kind.
+#[derive(Clone, Debug)]
+pub enum Hulls {
+    /// Axis aligned boxes.
+    Aabb(Vec<Aabb>),
+    /// Oriented boxes.
+    Obb(Vec<Obb>),
+}
+
+impl Hulls {
+    /// Number of hulls.
+    pub fn len(&self) -> usize {
+        match self {
+            Hulls::Aabb(v) => v.len(),
+            Hulls::Obb(v) => v.len(),
+        }
+    }
+
+    /// True when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The kind of hull.
+    pub fn kind(&self) -> HullKind {
+        match self {
+            Hulls::Aabb(_) => HullKind::Aabb,
+            Hulls::Obb(_) => HullKind::Obb,
+        }
+    }
+
+    /// Surface area of node `i`'s hull.
+    pub fn surface_area(&self, i: usize) -> f32 {
+        match self {
+            Hulls::Aabb(v) => v[i].surface_area(),
+            Hulls::Obb(v) => v[i].surface_area(),
+        }
+    }
+
+    /// Node `i`'s hull as an oriented box (an AABB becomes an axis aligned OBB).
+    pub fn as_obb(&self, i: usize) -> Obb {
+        match self {
+            Hulls::Aabb(v) => Obb::from_aabb(&v[i]),
+            Hulls::Obb(v) => v[i],
+        }
+    }
+}
+
+/// A bounding volume hierarchy over a mesh's triangles.
+///
+/// Nodes are numbered depth first: the root is 0, the two children of a node are
+/// adjacent, and a left subtree is numbered before its right sibling. Triangles are
+/// stored in leaf order (`triangles[i]` is mesh triangle `prim_ids[i]`), with degenerate
+/// triangles collapsed to a point so that no test ever hits them.
+#[derive(Clone, Debug)]
+pub struct Bvh {
+    /// All nodes, root first.
+    pub nodes: Vec<Node>,
+    /// One hull per node.
+    pub hulls: Hulls,
+    /// Mesh triangle number of each stored triangle.
+    pub prim_ids: Vec<u32>,
+    /// The triangles' corners in leaf order, ready for the watertight test.
+    pub triangles: Vec<[Vec3; 3]>,
+}
+
+/// Summary figures of a hierarchy.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BvhStats {
+    /// Triangles.
+    pub triangles: usize,
+    /// Nodes, inner and leaves.
+    pub nodes: usize,
+    /// Leaves.
+    pub leaves: usize,
+    /// Largest number of edges from the root to a leaf.
+    pub depth: usize,
+    /// SAH cost with C_node = C_tri = 1 (SPEC.md).
+    pub sah_cost: f64,
+}
+
+impl Bvh {
+    /// The kind of hull the nodes have.
+    pub fn hull_kind(&self) -> HullKind {
+        self.hulls.kind()
+    }
+
+    /// SAH cost: Σ inner SA/SA(root) + Σ leaves count·SA/SA(root), SA of each node's own
+    /// hull (SPEC.md).
+    pub fn sah_cost(&self) -> f64 {
+        let root = self.hulls.surface_area(0) as f64;
+        if root <= 0.0 {
+            return self.nodes.iter().map(|n| n.count.max(1) as f64).sum();
+        }
+        let total: f64 = self
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, n)| self.hulls.surface_area(i) as f64 * n.count.max(1) as f64)
+            .sum();
+        total / root
+    }
+
+    /// Depth of every node (root 0), by one pass over the depth-first numbering.
+    pub fn node_depths(&self) -> Vec<u32> {
+        let mut depth = vec![0u32; self.nodes.len()];
+        for (i, n) in self.nodes.iter().enumerate() {
+            if !n.is_leaf() {
+                let d = depth[i] + 1;
+                depth[n.first as usize] = d;
+                depth[n.first as usize + 1] = d;
+            }
+        }
+        depth
+    }
+
+    /// Triangles, nodes, leaves, depth and SAH cost.
+    pub fn stats(&self) -> BvhStats {
+        let depths = self.node_depths();
+        BvhStats {
+            triangles: self.triangles.len(),
+            nodes: self.nodes.len(),
+            leaves: self.nodes.iter().filter(|n| n.is_leaf()).count(),
+            depth: depths.iter().copied().max().unwrap_or(0) as usize,
+            sah_cost: self.sah_cost(),
+        }
+    }
+
+    /// Checks the hierarchy against its mesh: every child and triangle index in range,
+    /// every node reached exactly once from the root, every mesh triangle stored exactly
+    /// once and unchanged, and every node's hull containing every vertex of its subtree
+    /// (exactly, in f64). Returns the first problem found.
+    pub fn validate(&self, mesh: &Mesh) -> Result<(), String> {
+        match &self.hulls {
+            Hulls::Aabb(h) => self.validate_with(mesh, h),
+            Hulls::Obb(h) => self.validate_with(mesh, h),
+        }
+    }
+
+    fn validate_with<H: Hull>(&self, mesh: &Mesh, hulls: &[H]) -> Result<(), String> {
+        let nn = self.nodes.len();
+        let nt = self.triangles.len();
+        if nn == 0 {
+            return Err("no nodes".into());
+        }
+        if hulls.len() != nn {
+            return Err(format!("{} hulls for {} nodes", hulls.len(), nn));
+        }
+        if self.prim_ids.len() != nt {
+            return Err(format!("{} triangle ids for {} triangles", self.prim_ids.len(), nt));
+        }
+        if nt != mesh.len() {
+            return Err(format!("{} triangles stored, mesh has {}", nt, mesh.len()));
+        }
+        // Parent of each node and of each stored triangle, checking every link once.
+        let mut parent = vec![u32::MAX; nn];
+        let mut tri_leaf = vec![u32::MAX; nt];
+        parent[0] = 0;
+        let mut stack = vec![0u32];
+        while let Some(i) = stack.pop() {
+            let n = self.nodes[i as usize];
+            if n.is_leaf() {
+                let end = n.first as usize + n.count as usize;
+                if end > nt {
+                    return Err(format!("leaf {i}: triangles {}..{end} out of range", n.first));
+                }
+                for t in n.first as usize..end {
+                    if tri_leaf[t] != u32::MAX {
+                        return Err(format!("stored triangle {t} is in two leaves"));
+                    }
+                    tri_leaf[t] = i;
+                }
+            } else {
+                for c in [n.first, n.first.wrapping_add(1)] {
+                    if c as usize >= nn || c == 0 {
+                        return Err(format!("node {i}: child {c} out of range"));
+                    }
+                    if parent[c as usize] != u32::MAX {
+                        return Err(format!("node {c} has two parents"));
+                    }
+                    parent[c as usize] = i;
+                    stack.push(c);
+                }
+            }
+        }
+        if let Some(i) = parent.iter().position(|&p| p == u32::MAX) {
+            return Err(format!("node {i} is not reachable from the root"));
+        }
+        if let Some(t) = tri_leaf.iter().position(|&l| l == u32::MAX) {
+            return Err(format!("stored triangle {t} is in no leaf"));
+        }
+        let mut seen = vec![false; nt];
+        for (t, &p) in self.prim_ids.iter().enumerate() {
+            let p = p as usize;
+            if p >= nt || seen[p] {
+                return Err(format!("triangle id {p} at {t} is out of range or repeated"));
+            }
+            seen[p] = true;
+        }
+        use rayon::prelude::*;
+        (0..nt).into_par_iter().try_for_each(|t| {
+            let prim = self.prim_ids[t] as usize;
+            let verts = mesh.triangle(prim);
+            let expect = crate::mesh::prepared_triangle(verts);
+            if self.triangles[t] != expect {
+                return Err(format!("stored triangle {t} differs from mesh triangle {prim}"));
+            }
+            let mut node = tri_leaf[t];
+            loop {
+                for v in verts {
+                    if !hulls[node as usize].contains_point(v) {
+                        return Err(format!(
+                            "node {node}: hull {:?} does not contain vertex {v} of triangle {prim}",
+                            hulls[node as usize]
+                        ));
+                    }
+                }
+                if node == 0 {
+                    break;
+                }
+                node = parent[node as usize];
+            }
+            Ok(())
+        })
+    }
+}

@@ -1,0 +1,94 @@
+use glam::Vec3;
+
+/// A ray `origin + t·dir` for `tmin < t < tmax`. `dir` need not be unit length.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    /// Where the ray starts.
+    pub origin: Vec3,
+    /// Its direction; t is measured in units of this vector.
+    pub dir: Vec3,
+    /// Hits at or before this distance are ignored.
+    pub tmin: f32,
+    /// Hits at or beyond this distance are ignored.
+    pub tmax: f32,
+}
+
+impl Ray {
+    /// A ray over `0 < t < ∞`.
+    pub fn new(origin: Vec3, dir: Vec3) -> Self {
+        Self {
+            origin,
+            dir,
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        }
+    }
+
+    /// The point at distance `t`.
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + self.dir * t
+    }
+}
+
+/// The closest intersection found: the triangle's number in the mesh and the distance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Triangle number in file order.
+    pub prim: u32,
+    /// Distance along the ray, in units of its direction.
+    pub t: f32,
+}
+
+impl Hit {
+    /// Whether `(prim, t)` is a better closest hit than `self`: nearer, or as near with a
+    /// smaller triangle number, so every tracer breaks ties the same way.
+    #[inline]
+    pub fn is_beaten_by(&self, prim: u32, t: f32) -> bool {
+        t < self.t || (t == self.t && prim < self.prim)
+    }
+}
+
+/// A ray with what every hull and triangle test needs precomputed once.
+#[derive(Clone, Copy, Debug)]
+pub struct PreparedRay {
+    /// The ray itself.
+    pub ray: Ray,
+    /// Componentwise 1/dir (±∞ for zero components).
+    pub inv_dir: Vec3,
+    /// Watertight test: the dominant axis and the two others, in winding order.
+    pub(crate) k: [usize; 3],
+    /// Watertight test: shear constants.
+    pub(crate) shear: Vec3,
+}
+
+impl PreparedRay {
+    /// Precomputes the ray's constants.
+    pub fn new(ray: &Ray) -> Self {
+        let d = ray.dir;
+        let a = d.abs();
+        let kz = if a.x > a.y {
+            if a.x > a.z {
+                0
+            } else {
+                2
+            }
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        // Keep the triangle's winding when the dominant component is negative.
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let shear = Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]);
+        Self {
+            ray: *ray,
+            inv_dir: Vec3::ONE / d,
+            k: [kx, ky, kz],
+            shear,
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! .oabvh files (todo)

@@ -1,0 +1,250 @@
+//! The ordered stack traversal of the design report: an optional first phase that pushes
+//! down to the deepest node holding the ray origin (siblings saved for later), then hull
+//! and triangle tests, nearer child first, skipping anything farther than the best hit.
+
+use crate::bvh::{Bvh, Hulls, Node};
+use crate::geom::{intersect_triangle, Hit, Hull, PreparedRay, Ray};
+use glam::Vec3;
+
+/// Choices for a traversal.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TraceOptions {
+    /// Start with the report's phase that descends to the node holding the ray origin.
+    pub push_to_origin: bool,
+}
+
+/// Work done by traversals, summed over rays.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Rays traced.
+    pub rays: u64,
+    /// Ray–hull tests (a binary node's two children count two).
+    pub node_tests: u64,
+    /// Ray–triangle tests.
+    pub tri_tests: u64,
+    /// Point-in-hull tests of the push-to-origin phase.
+    pub origin_tests: u64,
+}
+
+impl Counters {
+    /// Adds another set of counts.
+    pub fn add(&mut self, o: &Counters) {
+        self.rays += o.rays;
+        self.node_tests += o.node_tests;
+        self.tri_tests += o.tri_tests;
+        self.origin_tests += o.origin_tests;
+    }
+
+    /// Node tests per ray.
+    pub fn node_tests_per_ray(&self) -> f64 {
+        self.node_tests as f64 / self.rays.max(1) as f64
+    }
+
+    /// Triangle tests per ray.
+    pub fn tri_tests_per_ray(&self) -> f64 {
+        self.tri_tests as f64 / self.rays.max(1) as f64
+    }
+}
+
+/// A stack entry: a node and the distance at which the ray enters its hull. Nodes saved
+/// by the push-to-origin phase have not been tested yet: their flag bit is set.
+const UNTESTED: u32 = 1 << 31;
+
+/// A traversal stack: 64 entries inline (enough for any hierarchy of depth ≤ 64), spilling
+/// to the heap for deeper trees, so no depth can overflow it.
+struct Stack {
+    inline: [(u32, f32); 64],
+    len: usize,
+    spill: Vec<(u32, f32)>,
+}
+
+impl Stack {
+    #[inline]
+    fn new() -> Self {
+        Self {
+            inline: [(0, 0.0); 64],
+            len: 0,
+            spill: Vec::new(),
+        }
+    }
+    #[inline]
+    fn push(&mut self, e: (u32, f32)) {
+        if self.len < 64 {
+            self.inline[self.len] = e;
+            self.len += 1;
+        } else {
+            self.spill.push(e);
+        }
+    }
+    #[inline]
+    fn pop(&mut self) -> Option<(u32, f32)> {
+        if let Some(e) = self.spill.pop() {
+            return Some(e);
+        }
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        Some(self.inline[self.len])
+    }
+}
+
+struct View<'a, H> {
+    nodes: &'a [Node],
+    hulls: &'a [H],
+    tris: &'a [[Vec3; 3]],
+    prims: &'a [u32],
+}
+
+#[inline(always)]
+fn traverse<H: Hull, const ANY: bool>(
+    v: &View<H>,
+    ray: &Ray,
+    opts: TraceOptions,
+    c: &mut Counters,
+) -> Option<Hit> {
+    c.rays += 1;
+    let r = PreparedRay::new(ray);
+    let mut best = Hit {
+        prim: u32::MAX,
+        t: ray.tmax,
+    };
+    let mut found = false;
+    c.node_tests += 1;
+    v.hulls[0].intersect(&r, ray.tmax)?;
+    let mut stack = Stack::new();
+    let mut node = 0u32;
+    if opts.push_to_origin {
+        loop {
+            let n = v.nodes[node as usize];
+            if n.is_leaf() {
+                break;
+            }
+            let (a, b) = (n.first, n.first + 1);
+            c.origin_tests += 1;
+            if v.hulls[a as usize].contains_point_approx(ray.origin) {
+                stack.push((b | UNTESTED, f32::NEG_INFINITY));
+                node = a;
+                continue;
+            }
+            c.origin_tests += 1;
+            if v.hulls[b as usize].contains_point_approx(ray.origin) {
+                stack.push((a | UNTESTED, f32::NEG_INFINITY));
+                node = b;
+                continue;
+            }
+            break;
+        }
+    }
+    'outer: loop {
+        let n = v.nodes[node as usize];
+        if n.is_leaf() {
+            // Equal distances stay eligible so ties resolve to the smaller triangle number.
+            let tmax = if found { best.t.next_up() } else { ray.tmax };
+            for i in n.first..n.first + n.count {
+                c.tri_tests += 1;
+                if let Some(t) = intersect_triangle(&r, &v.tris[i as usize], tmax) {
+                    let prim = v.prims[i as usize];
+                    if ANY {
+                        return Some(Hit { prim, t });
+                    }
+                    if !found || best.is_beaten_by(prim, t) {
+                        best = Hit { prim, t };
+                        found = true;
+                    }
+                }
+            }
+        } else {
+            let (a, b) = (n.first, n.first + 1);
+            c.node_tests += 2;
+            let ta = v.hulls[a as usize].intersect(&r, best.t);
+            let tb = v.hulls[b as usize].intersect(&r, best.t);
+            match (ta, tb) {
+                (Some(x), Some(y)) => {
+                    if x <= y {
+                        stack.push((b, y));
+                        node = a;
+                    } else {
+                        stack.push((a, x));
+                        node = b;
+                    }
+                    continue;
+                }
+                (Some(_), None) => {
+                    node = a;
+                    continue;
+                }
+                (None, Some(_)) => {
+                    node = b;
+                    continue;
+                }
+                (None, None) => {}
+            }
+        }
+        while let Some((e, t)) = stack.pop() {
+            if e & UNTESTED != 0 {
+                let id = e & !UNTESTED;
+                c.node_tests += 1;
+                if v.hulls[id as usize].intersect(&r, best.t).is_some() {
+                    node = id;
+                    continue 'outer;
+                }
+            } else if t <= best.t {
+                node = e;
+                continue 'outer;
+            }
+        }
+        break;
+    }
+    found.then_some(best)
+}
+
+impl Bvh {
+    fn dispatch<const ANY: bool>(&self, ray: &Ray, opts: TraceOptions, c: &mut Counters) -> Option<Hit> {
+        match &self.hulls {
+            Hulls::Aabb(h) => traverse::<_, ANY>(
+                &View {
+                    nodes: &self.nodes,
+                    hulls: h,
+                    tris: &self.triangles,
+                    prims: &self.prim_ids,
+                },
+                ray,
+                opts,
+                c,
+            ),
+            Hulls::Obb(h) => traverse::<_, ANY>(
+                &View {
+                    nodes: &self.nodes,
+                    hulls: h,
+                    tris: &self.triangles,
+                    prims: &self.prim_ids,
+                },
+                ray,
+                opts,
+                c,
+            ),
+        }
+    }
+
+    /// The closest hit with `tmin < t < tmax`; ties go to the smaller triangle number.
+    pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        self.dispatch::<false>(ray, TraceOptions::default(), &mut Counters::default())
+    }
+
+    /// [`Bvh::intersect`] with options, adding the work done to `counters`.
+    pub fn intersect_with(&self, ray: &Ray, opts: TraceOptions, counters: &mut Counters) -> Option<Hit> {
+        self.dispatch::<false>(ray, opts, counters)
+    }
+
+    /// Whether anything is hit with `tmin < t < tmax` (shadow rays).
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.dispatch::<true>(ray, TraceOptions::default(), &mut Counters::default())
+            .is_some()
+    }
+
+    /// Any hit with `tmin < t < tmax`, not necessarily the closest, counting work.
+    pub fn any_hit_with(&self, ray: &Ray, opts: TraceOptions, counters: &mut Counters) -> Option<Hit> {
+        self.dispatch::<true>(ray, opts, counters)
+    }
+}

@@ -1,0 +1,107 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use oabvh::traverse::{Counters, TraceOptions};
+use oabvh::{brute_force_intersect, build, BuildOptions, Builder, Hit, HullKind, Mesh, Ray};
+use rayon::prelude::*;
+use std::path::PathBuf;
+
+/// The folder of shared third-party meshes: `$OABVH_MESHES`, else `../shared/meshes`
+/// beside the repository.
+pub fn meshes_dir() -> PathBuf {
+    match std::env::var_os("OABVH_MESHES") {
+        Some(p) => PathBuf::from(p),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes"),
+    }
+}
+
+/// Loads a shared mesh, or says it skipped (None) when the folder is absent — unless
+/// `OABVH_REQUIRE_MESHES=1`, when a missing mesh fails the test.
+pub fn shared_mesh(name: &str) -> Option<Mesh> {
+    let path = meshes_dir().join(name);
+    if !path.exists() {
+        if std::env::var("OABVH_REQUIRE_MESHES").as_deref() == Ok("1") {
+            panic!("{} is missing and OABVH_REQUIRE_MESHES=1", path.display());
+        }
+        eprintln!("SKIPPED: {} not found (set OABVH_MESHES)", path.display());
+        return None;
+    }
+    Some(Mesh::load(&path).unwrap_or_else(|e| panic!("{e}")))
+}
+
+/// A tiny mesh kept in the repository.
+pub fn repo_mesh(name: &str) -> Mesh {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets").join(name);
+    Mesh::load(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub const ALL_CONFIGS: [(Builder, HullKind); 6] = [
+    (Builder::Ploc, HullKind::Obb),
+    (Builder::Ploc, HullKind::Aabb),
+    (Builder::Sah, HullKind::Aabb),
+    (Builder::Sah, HullKind::Obb),
+    (Builder::Reference, HullKind::Obb),
+    (Builder::Reference, HullKind::Aabb),
+];
+
+pub fn brute_hits(mesh: &Mesh, rays: &[Ray]) -> Vec<Option<Hit>> {
+    let tris = mesh.prepared_triangles();
+    rays.par_iter()
+        .map(|r| brute_force_intersect(&tris, r, &mut Counters::default()))
+        .collect()
+}
+
+/// Builds with every config that applies, validates, and checks closest and any hits of
+/// every ray against brute force. Returns how many rays hit.
+pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullKind)]) -> usize {
+    let truth = brute_hits(mesh, rays);
+    let hits = truth.iter().filter(|h| h.is_some()).count();
+    assert!(hits > rays.len() / 20, "{}: too few rays hit ({hits}) for a meaningful test", mesh.name);
+    assert!(hits < rays.len(), "{}: every ray hit: the misses go untested", mesh.name);
+    for &(builder, hull) in configs {
+        let opts = BuildOptions::new(builder, hull);
+        if builder == Builder::Reference && mesh.len() > opts.reference_max_triangles {
+            continue;
+        }
+        let bvh = build(mesh, &opts).unwrap();
+        bvh.validate(mesh).unwrap_or_else(|e| panic!("{} {builder}+{hull}: {e}", mesh.name));
+        let bad: Vec<String> = rays
+            .par_iter()
+            .zip(&truth)
+            .enumerate()
+            .filter_map(|(i, (r, want))| {
+                let mut c = Counters::default();
+                let opts = TraceOptions { push_to_origin: i % 2 == 1 };
+                let got = bvh.intersect_with(r, opts, &mut c);
+                if got != *want {
+                    return Some(format!("ray {i} {r:?}: bvh {got:?}, brute {want:?}"));
+                }
+                let any = bvh.any_hit_with(r, opts, &mut c);
+                if any.is_some() != want.is_some() {
+                    return Some(format!("ray {i}: any-hit {any:?} but closest {want:?}"));
+                }
+                if let (Some(a), Some(w)) = (any, want) {
+                    if !(a.t >= w.t && a.t > r.tmin && a.t < r.tmax) {
+                        return Some(format!("ray {i}: any-hit {a:?} outside ({}, {}) or nearer than {w:?}", r.tmin, r.tmax));
+                    }
+                    // Nothing lies strictly before the closest hit.
+                    let shadow = Ray { tmax: w.t, ..*r };
+                    if bvh.occluded(&shadow) {
+                        return Some(format!("ray {i}: occluded before the closest hit {w:?}"));
+                    }
+                }
+                None
+            })
+            .collect();
+        assert!(
+            bad.is_empty(),
+            "{} {builder}+{hull}: {} of {} rays differ from brute force, first: {}",
+            mesh.name,
+            bad.len(),
+            rays.len(),
+            bad[0]
+        );
+        eprintln!("{} {builder}+{hull}: {} rays ({hits} hits) agree with brute force", mesh.name, rays.len());
+    }
+    hits
+}
