@@ -3,9 +3,10 @@
 //! the least surface area, mutual pairs merge, and the rest carry on, until one is left.
 //!
 //! The builders differ only in where a cluster looks for its partner: among its
-//! neighbours in Morton order (PLOC) or among all clusters (reference). Ties go to the
-//! lower position, which makes every round's globally cheapest pair mutual, so each round
-//! merges at least one pair, and makes the result independent of the thread count.
+//! neighbours in the current order (PLOC, which starts in Morton order) or among all
+//! clusters (reference). Ties go to the lower position, which makes every round's
+//! cheapest pair mutual, so each round merges at least one pair, and makes the result
+//! independent of the thread count.
 
 use super::fit::{Child, Fitter};
 use super::tree::BuildTree;
@@ -22,71 +23,64 @@ pub(crate) enum Search {
     All,
 }
 
-#[inline]
-fn better(c: f32, j: usize, best: (f32, usize)) -> bool {
-    c < best.0 || (c == best.0 && j < best.1)
+/// Packs a non-negative cost and a position so that `u64` order is (cost, position)
+/// order: the minimum key is the nearest neighbour with ties to the lower position.
+#[inline(always)]
+fn key(cost: f32, j: usize) -> u64 {
+    // Costs are areas: ≥ 0 (or +∞), whose bit patterns order like their values.
+    ((cost.to_bits() as u64) << 32) | j as u64
 }
+
+/// Clusters per parallel task.
+const CHUNK: usize = 2048;
 
 /// Nearest neighbour (by position) of every cluster.
 fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], search: Search) -> Vec<u32> {
     let m = shapes.len();
+    let mut nn = vec![0u32; m];
     match search {
-        Search::All => (0..m)
-            .into_par_iter()
-            .map(|i| {
-                let mut best = (f32::INFINITY, usize::MAX);
-                for j in 0..m {
-                    if j != i {
-                        let c = f.merged_cost(&shapes[i], &shapes[j]);
-                        if better(c, j, best) {
-                            best = (c, j);
-                        }
-                    }
+        Search::All => nn.par_iter_mut().enumerate().for_each(|(i, out)| {
+            let mut best = u64::MAX;
+            for (j, s) in shapes.iter().enumerate() {
+                if j != i {
+                    best = best.min(key(f.merged_cost(&shapes[i], s), j));
                 }
-                best.1 as u32
-            })
-            .collect(),
+            }
+            *out = best as u32;
+        }),
         Search::Window(r) => {
             let r = r.clamp(1, m - 1);
-            // cost[i·r + k] = cost(i, i + k + 1): each pair evaluated once.
-            let mut cost = vec![f32::INFINITY; m * r];
-            cost.par_chunks_mut(r * 64).enumerate().for_each(|(chunk, out)| {
-                for (o, c) in out.chunks_mut(r).enumerate() {
-                    let i = chunk * 64 + o;
-                    for (k, slot) in c.iter_mut().enumerate() {
-                        let j = i + k + 1;
-                        if j < m {
-                            *slot = f.merged_cost(&shapes[i], &shapes[j]);
-                        }
+            nn.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+                // Costs of each cluster from `lo` on to its r right neighbours, computed
+                // once and read by both partners: cost(i, i+k+1) at row i − lo, column k.
+                let start = c * CHUNK;
+                let lo = start.saturating_sub(r);
+                let end = start + out.len();
+                let mut cost = vec![f32::INFINITY; (end - lo) * r];
+                for i in lo..end {
+                    let row = &mut cost[(i - lo) * r..(i - lo + 1) * r];
+                    let top = (i + r).min(m - 1);
+                    for (k, j) in (i + 1..=top).enumerate() {
+                        row[k] = f.merged_cost(&shapes[i], &shapes[j]);
                     }
                 }
-            });
-            (0..m)
-                .into_par_iter()
-                .map(|i| {
-                    let mut best = (f32::INFINITY, usize::MAX);
-                    for k in (0..r.min(i)).rev() {
+                for (o, slot) in out.iter_mut().enumerate() {
+                    let i = start + o;
+                    let mut best = u64::MAX;
+                    for k in 0..r.min(i) {
                         let j = i - k - 1;
-                        let c = cost[j * r + k];
-                        if better(c, j, best) {
-                            best = (c, j);
-                        }
+                        best = best.min(key(cost[(j - lo) * r + k], j));
                     }
-                    for k in 0..r {
-                        let j = i + k + 1;
-                        if j >= m {
-                            break;
-                        }
-                        let c = cost[i * r + k];
-                        if better(c, j, best) {
-                            best = (c, j);
-                        }
+                    let row = &cost[(i - lo) * r..(i - lo + 1) * r];
+                    for (k, &c) in row.iter().enumerate() {
+                        best = best.min(key(c, i + k + 1));
                     }
-                    best.1 as u32
-                })
-                .collect()
+                    *slot = best as u32;
+                }
+            });
         }
     }
+    nn
 }
 
 fn child<'a, H>(hulls: &'a [H], tris: &'a [[Vec3; 3]], id: u32) -> Child<'a, H> {
@@ -94,6 +88,39 @@ fn child<'a, H>(hulls: &'a [H], tris: &'a [[Vec3; 3]], id: u32) -> Child<'a, H> 
         hull: &hulls[id as usize],
         tri: tris.get(id as usize),
     }
+}
+
+/// What cluster `i` does this round.
+#[derive(Clone, Copy, PartialEq)]
+enum Fate {
+    Stays,
+    Merges(usize),
+    Absorbed,
+}
+
+#[inline]
+fn fate(nn: &[u32], i: usize) -> Fate {
+    let j = nn[i] as usize;
+    if j < nn.len() && nn[j] as usize == i {
+        if i < j {
+            Fate::Merges(j)
+        } else {
+            Fate::Absorbed
+        }
+    } else {
+        Fate::Stays
+    }
+}
+
+/// Splits `v` into consecutive pieces of the given lengths.
+fn split_lengths<'a, T>(mut v: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(lens.len());
+    for &l in lens {
+        let (a, b) = v.split_at_mut(l);
+        out.push(a);
+        v = b;
+    }
+    out
 }
 
 /// Clusters the triangles, which start in the order `order`, into one tree.
@@ -113,40 +140,63 @@ pub(crate) fn cluster<F: Fitter>(
     while ids.len() > 1 {
         let m = ids.len();
         let nn = nearest(f, &shapes, search);
-        // pair_of[i]: index into `pairs` if cluster i starts a merge.
-        let mut pairs: Vec<(u32, u32)> = Vec::new();
-        for i in 0..m {
-            let j = nn[i] as usize;
-            if i < j && nn[j] as usize == i {
-                pairs.push((i as u32, j as u32));
-            }
-        }
-        debug_assert!(!pairs.is_empty(), "the cheapest pair is always mutual");
-        let merged: Vec<(F::Shape, F::Hull)> = pairs
-            .par_iter()
-            .map(|&(i, j)| {
-                let (i, j) = (i as usize, j as usize);
-                let s = f.merge(&shapes[i], &shapes[j]);
-                let h = f.parent_hull(&s, child(&hulls, tris, ids[i]), child(&hulls, tris, ids[j]));
-                (s, h)
+        // Per chunk: clusters kept and merges made, so every chunk knows where it writes.
+        let counts: Vec<(usize, usize)> = (0..m.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                (c * CHUNK..((c + 1) * CHUNK).min(m)).fold((0, 0), |(k, p), i| match fate(&nn, i) {
+                    Fate::Stays => (k + 1, p),
+                    Fate::Merges(_) => (k + 1, p + 1),
+                    Fate::Absorbed => (k, p),
+                })
             })
             .collect();
+        let kept: usize = counts.iter().map(|c| c.0).sum();
+        let merges: usize = counts.iter().map(|c| c.1).sum();
+        debug_assert!(merges > 0, "the cheapest pair is always mutual");
         let first_new = (n + children.len()) as u32;
-        let mut new_index = vec![u32::MAX; m];
-        for (p, &(i, j)) in pairs.iter().enumerate() {
-            children.push([ids[i as usize], ids[j as usize]]);
-            new_index[i as usize] = p as u32;
-            new_index[j as usize] = u32::MAX - 1;
+        let mut pair_base = Vec::with_capacity(counts.len());
+        let mut acc = 0;
+        for c in &counts {
+            pair_base.push(acc);
+            acc += c.1;
         }
-        hulls.extend(merged.iter().map(|(_, h)| *h));
-        let (next_ids, next_shapes): (Vec<u32>, Vec<F::Shape>) = (0..m)
+        let mut next_ids = vec![0u32; kept];
+        let mut next_shapes = vec![F::Shape::default(); kept];
+        let mut new_children = vec![[0u32; 2]; merges];
+        let mut new_hulls = vec![F::Hull::default(); merges];
+        let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
+        let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
+        split_lengths(&mut next_ids, &kept_lens)
             .into_par_iter()
-            .filter_map(|i| match new_index[i] {
-                u32::MAX => Some((ids[i], shapes[i].clone())),
-                k if k == u32::MAX - 1 => None,
-                p => Some((first_new + p, merged[p as usize].0.clone())),
-            })
-            .unzip();
+            .zip(split_lengths(&mut next_shapes, &kept_lens))
+            .zip(split_lengths(&mut new_children, &pair_lens))
+            .zip(split_lengths(&mut new_hulls, &pair_lens))
+            .enumerate()
+            .for_each(|(c, (((out_ids, out_shapes), out_children), out_hulls))| {
+                let (mut k, mut p) = (0, 0);
+                for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
+                    match fate(&nn, i) {
+                        Fate::Stays => {
+                            out_ids[k] = ids[i];
+                            out_shapes[k] = shapes[i];
+                            k += 1;
+                        }
+                        Fate::Merges(j) => {
+                            let s = f.merge(&shapes[i], &shapes[j]);
+                            out_hulls[p] = f.parent_hull(&s, child(&hulls, tris, ids[i]), child(&hulls, tris, ids[j]));
+                            out_children[p] = [ids[i], ids[j]];
+                            out_ids[k] = first_new + (pair_base[c] + p) as u32;
+                            out_shapes[k] = s;
+                            k += 1;
+                            p += 1;
+                        }
+                        Fate::Absorbed => {}
+                    }
+                }
+            });
+        children.extend_from_slice(&new_children);
+        hulls.extend_from_slice(&new_hulls);
         ids = next_ids;
         shapes = next_shapes;
         opts.report(1.0 - (ids.len() - 1) as f32 / (n.max(2) - 1) as f32);

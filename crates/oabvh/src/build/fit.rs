@@ -23,7 +23,7 @@ pub(crate) struct Child<'a, H> {
 /// Everything a builder needs to know about a hull type.
 pub(crate) trait Fitter: Sync {
     /// What a cluster carries while merging.
-    type Shape: Clone + Send + Sync;
+    type Shape: Copy + Default + Send + Sync;
     /// The final hull type.
     type Hull: Hull;
     fn leaf_shape(&self, tri: &[Vec3; 3]) -> Self::Shape;
@@ -66,12 +66,23 @@ impl Fitter for AabbFitter {
 }
 
 const K: usize = FIXED_ROTATIONS;
+// The minimum over frames is taken by halving, which needs a power of two.
+const _: () = assert!(K.is_power_of_two());
 
 /// A cluster's extents in each fixed rotation: `lo[axis][k]`, `hi[axis][k]`.
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug)]
 pub(crate) struct FrameExtents {
     lo: [[f32; K]; 3],
     hi: [[f32; K]; 3],
+}
+
+impl Default for FrameExtents {
+    fn default() -> Self {
+        Self {
+            lo: [[f32::INFINITY; K]; 3],
+            hi: [[f32::NEG_INFINITY; K]; 3],
+        }
+    }
 }
 
 impl FrameExtents {
@@ -148,10 +159,7 @@ impl Fitter for ObbFitter {
     type Hull = Obb;
 
     fn leaf_shape(&self, tri: &[Vec3; 3]) -> FrameExtents {
-        let mut s = FrameExtents {
-            lo: [[f32::INFINITY; K]; 3],
-            hi: [[f32::NEG_INFINITY; K]; 3],
-        };
+        let mut s = FrameExtents::default();
         for (k, f) in self.frames.iter().enumerate() {
             for p in tri {
                 for a in 0..3 {
@@ -172,7 +180,7 @@ impl Fitter for ObbFitter {
     }
 
     fn merge(&self, a: &FrameExtents, b: &FrameExtents) -> FrameExtents {
-        let mut s = a.clone();
+        let mut s = *a;
         for ax in 0..3 {
             for k in 0..K {
                 s.lo[ax][k] = fmin(a.lo[ax][k], b.lo[ax][k]);
@@ -184,14 +192,22 @@ impl Fitter for ObbFitter {
 
     #[inline]
     fn merged_cost(&self, a: &FrameExtents, b: &FrameExtents) -> f32 {
-        let mut best = f32::INFINITY;
-        for k in 0..K {
+        // Areas of all frames first (a loop the compiler vectorises), then their minimum.
+        let mut area = [0f32; K];
+        for (k, out) in area.iter_mut().enumerate() {
             let ex = fmax(a.hi[0][k], b.hi[0][k]) - fmin(a.lo[0][k], b.lo[0][k]);
             let ey = fmax(a.hi[1][k], b.hi[1][k]) - fmin(a.lo[1][k], b.lo[1][k]);
             let ez = fmax(a.hi[2][k], b.hi[2][k]) - fmin(a.lo[2][k], b.lo[2][k]);
-            best = fmin(best, ex * ey + ey * ez + ez * ex);
+            *out = ex * ey + ey * ez + ez * ex;
         }
-        2.0 * best
+        let mut w = K;
+        while w > 1 {
+            w /= 2;
+            for k in 0..w {
+                area[k] = fmin(area[k], area[k + w]);
+            }
+        }
+        2.0 * area[0]
     }
 
     fn parent_hull(&self, m: &FrameExtents, a: Child<Obb>, b: Child<Obb>) -> Obb {
