@@ -1,1 +1,248 @@
-fn main(){}
+//! The `oabvh` command line (SPEC.md): build and trace hierarchies.
+
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use oabvh::traverse::{Counters, TraceOptions};
+use oabvh::{build, BuildOptions, Builder, Bvh, HullKind, Mesh};
+use rayon::prelude::*;
+use serde_json::json;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+#[derive(Parser)]
+#[command(name = "oabvh", version, about = "Agglomerative OBB/AABB bounding volume hierarchies for ray tracing triangle meshes")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Build a hierarchy and print its summary
+    Build(BuildArgs),
+    /// Trace rays from a file and write the closest hits
+    Trace(TraceArgs),
+}
+
+#[derive(Args)]
+struct Common {
+    /// Hull type
+    #[arg(long, default_value = "obb")]
+    hull: HullKind,
+    /// Builder
+    #[arg(long, default_value = "ploc")]
+    builder: Builder,
+    /// Worker threads (default: all cores)
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    threads: Option<u32>,
+}
+
+#[derive(Args)]
+struct BuildArgs {
+    /// Mesh file (.obj or .ply)
+    mesh: PathBuf,
+    #[command(flatten)]
+    common: Common,
+    /// Print one JSON object instead of the summary
+    #[arg(long)]
+    json: bool,
+    /// Save the hierarchy to an .oabvh file
+    #[arg(short = 'o', long = "output")]
+    output: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct TraceArgs {
+    /// Mesh file (.obj or .ply)
+    mesh: PathBuf,
+    /// Ray file: `ox oy oz dx dy dz [tmin tmax]` per line
+    #[arg(long)]
+    rays: PathBuf,
+    #[command(flatten)]
+    common: Common,
+    /// Use a hierarchy saved by `oabvh build -o` instead of building one
+    #[arg(long)]
+    bvh: Option<PathBuf>,
+    /// Write hits here instead of stdout
+    #[arg(short = 'o', long = "output")]
+    output: Option<PathBuf>,
+    /// Print a JSON line of statistics to stderr
+    #[arg(long)]
+    stats: bool,
+    /// Begin each ray with the descent to the node holding its origin
+    #[arg(long)]
+    push_to_origin: bool,
+}
+
+fn set_threads(threads: Option<u32>) -> Result<usize, String> {
+    if let Some(n) = threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n as usize)
+            .build_global()
+            .map_err(|e| format!("cannot start {n} threads: {e}"))?;
+    }
+    Ok(rayon::current_num_threads())
+}
+
+fn load_mesh(path: &PathBuf) -> Result<Mesh, String> {
+    Mesh::load(path).map_err(|e| e.to_string())
+}
+
+/// Builds with a progress bar on stderr that appears only once a build has run a second.
+fn build_with_progress(mesh: &Mesh, common: &Common) -> Result<(Bvh, f64), String> {
+    let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::hidden());
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(format!("building {}+{}", common.builder, common.hull));
+    let start = Instant::now();
+    let shown = Arc::new(AtomicBool::new(false));
+    let progress = {
+        let bar = bar.clone();
+        let shown = shown.clone();
+        Arc::new(move |f: f32| {
+            if !shown.load(Ordering::Relaxed) && start.elapsed() > Duration::from_secs(1) {
+                shown.store(true, Ordering::Relaxed);
+                bar.set_draw_target(ProgressDrawTarget::stderr());
+            }
+            bar.set_position((f * 1000.0) as u64);
+        })
+    };
+    let opts = BuildOptions {
+        progress: Some(progress),
+        ..BuildOptions::new(common.builder, common.hull)
+    };
+    let t = Instant::now();
+    let bvh = build(mesh, &opts).map_err(|e| e.to_string())?;
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    bar.finish_and_clear();
+    Ok((bvh, ms))
+}
+
+fn cmd_build(a: BuildArgs) -> Result<(), String> {
+    let threads = set_threads(a.common.threads)?;
+    let mesh = load_mesh(&a.mesh)?;
+    let (bvh, build_ms) = build_with_progress(&mesh, &a.common)?;
+    bvh.validate(&mesh).map_err(|e| format!("{}: internal error, invalid hierarchy: {e}", a.mesh.display()))?;
+    let s = bvh.stats();
+    if let Some(out) = &a.output {
+        oabvh::io::save(&bvh, out).map_err(|e| e.to_string())?;
+    }
+    if a.json {
+        let v = json!({
+            "mesh": a.mesh.display().to_string(),
+            "triangles": s.triangles,
+            "nodes": s.nodes,
+            "leaves": s.leaves,
+            "depth": s.depth,
+            "build_ms": build_ms,
+            "sah_cost": s.sah_cost,
+            "hull": a.common.hull.name(),
+            "builder": a.common.builder.name(),
+            "threads": threads,
+        });
+        println!("{v}");
+    } else {
+        println!("mesh       {}", a.mesh.display());
+        println!("triangles  {}", s.triangles);
+        println!("hierarchy  {}+{}: {} nodes, {} leaves, depth {}", a.common.builder, a.common.hull, s.nodes, s.leaves, s.depth);
+        println!("SAH cost   {:.3}", s.sah_cost);
+        println!("build      {:.1} ms on {} threads", build_ms, threads);
+        if let Some(out) = &a.output {
+            println!("saved      {}", out.display());
+        }
+    }
+    Ok(())
+}
+
+fn cmd_trace(a: TraceArgs) -> Result<(), String> {
+    let threads = set_threads(a.common.threads)?;
+    let text = std::fs::read_to_string(&a.rays).map_err(|e| format!("{}: {e}", a.rays.display()))?;
+    let rays = oabvh::rays::parse_rays(&a.rays.display().to_string(), &text).map_err(|e| e.to_string())?;
+    let mesh = load_mesh(&a.mesh)?;
+    let (bvh, build_ms) = match &a.bvh {
+        Some(path) => {
+            let bvh = oabvh::io::load(path).map_err(|e| e.to_string())?;
+            bvh.validate(&mesh)
+                .map_err(|e| format!("{}: does not belong to {}: {e}", path.display(), a.mesh.display()))?;
+            (bvh, 0.0)
+        }
+        None => build_with_progress(&mesh, &a.common)?,
+    };
+    let opts = TraceOptions { push_to_origin: a.push_to_origin };
+    let t = Instant::now();
+    let results: Vec<(Option<oabvh::Hit>, Counters)> = rays
+        .par_iter()
+        .map(|r| {
+            let mut c = Counters::default();
+            (bvh.intersect_with(r, opts, &mut c), c)
+        })
+        .collect();
+    let trace_ms = t.elapsed().as_secs_f64() * 1e3;
+    let mut total = Counters::default();
+    results.iter().for_each(|(_, c)| total.add(c));
+    let mut out: Box<dyn Write> = match &a.output {
+        Some(p) => Box::new(std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()))?),
+        None => Box::new(std::io::stdout().lock()),
+    };
+    let mut w = std::io::BufWriter::new(&mut out);
+    for (h, _) in &results {
+        writeln!(w, "{}", oabvh::rays::format_hit(*h)).map_err(|e| format!("writing hits: {e}"))?;
+    }
+    w.flush().map_err(|e| format!("writing hits: {e}"))?;
+    if a.stats {
+        let hits = results.iter().filter(|r| r.0.is_some()).count();
+        let v = json!({
+            "rays": rays.len(),
+            "hits": hits,
+            "node_tests_per_ray": total.node_tests_per_ray(),
+            "tri_tests_per_ray": total.tri_tests_per_ray(),
+            "origin_tests_per_ray": total.origin_tests as f64 / total.rays.max(1) as f64,
+            "build_ms": build_ms,
+            "trace_ms": trace_ms,
+            "mrays_per_s": rays.len() as f64 / (trace_ms * 1e3).max(1e-9),
+            "threads": threads,
+            "hull": bvh.hull_kind().name(),
+            "builder": if a.bvh.is_some() { "file" } else { a.common.builder.name() },
+        });
+        eprintln!("{v}");
+    }
+    Ok(())
+}
+
+/// With no subcommand: build the embedded teapot and print its summary.
+fn cmd_default() -> Result<(), String> {
+    let mesh = Mesh::embedded();
+    let common = Common {
+        hull: HullKind::Obb,
+        builder: Builder::Ploc,
+        threads: None,
+    };
+    let (bvh, ms) = build_with_progress(&mesh, &common)?;
+    let s = bvh.stats();
+    println!("oabvh: embedded teapot, {} triangles: ploc+obb in {ms:.1} ms, {} nodes, depth {}, SAH cost {:.2}", s.triangles, s.nodes, s.depth, s.sah_cost);
+    println!("The interactive viewer is not built yet. Try: oabvh build MESH, oabvh trace MESH --rays RAYS (oabvh --help).");
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Build(a)) => cmd_build(a),
+        Some(Command::Trace(a)) => cmd_trace(a),
+        None => cmd_default(),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("oabvh: {}", e.replace('\n', " "));
+            ExitCode::from(1)
+        }
+    }
+}

@@ -125,6 +125,8 @@ pub struct Bvh {
     pub prim_ids: Vec<u32>,
     /// The triangles' corners in leaf order, ready for the watertight test.
     pub triangles: Vec<[Vec3; 3]>,
+    /// Bounding box of the triangles (sets the rounding margin of hull tests).
+    pub bounds: Aabb,
 }
 
 /// Summary figures of a hierarchy.
@@ -195,12 +197,22 @@ impl Bvh {
     /// (exactly, in f64). Returns the first problem found.
     pub fn validate(&self, mesh: &Mesh) -> Result<(), String> {
         match &self.hulls {
-            Hulls::Aabb(h) => self.validate_with(mesh, h),
-            Hulls::Obb(h) => self.validate_with(mesh, h),
+            Hulls::Aabb(h) => self.validate_with(Some(mesh), h),
+            Hulls::Obb(h) => self.validate_with(Some(mesh), h),
         }
     }
 
-    fn validate_with<H: Hull>(&self, mesh: &Mesh, hulls: &[H]) -> Result<(), String> {
+    /// The checks of [`Bvh::validate`] without a mesh: links, every stored triangle in
+    /// exactly one leaf, ids a permutation, and every hull containing the stored corners
+    /// of its subtree. Used for hierarchies read from files.
+    pub fn validate_self(&self) -> Result<(), String> {
+        match &self.hulls {
+            Hulls::Aabb(h) => self.validate_with(None, h),
+            Hulls::Obb(h) => self.validate_with(None, h),
+        }
+    }
+
+    fn validate_with<H: Hull>(&self, mesh: Option<&Mesh>, hulls: &[H]) -> Result<(), String> {
         let nn = self.nodes.len();
         let nt = self.triangles.len();
         if nn == 0 {
@@ -212,8 +224,10 @@ impl Bvh {
         if self.prim_ids.len() != nt {
             return Err(format!("{} triangle ids for {} triangles", self.prim_ids.len(), nt));
         }
-        if nt != mesh.len() {
-            return Err(format!("{} triangles stored, mesh has {}", nt, mesh.len()));
+        if let Some(mesh) = mesh {
+            if nt != mesh.len() {
+                return Err(format!("{} triangles stored, mesh has {}", nt, mesh.len()));
+            }
         }
         // Parent of each node and of each stored triangle, checking every link once.
         let mut parent = vec![u32::MAX; nn];
@@ -263,11 +277,16 @@ impl Bvh {
         use rayon::prelude::*;
         (0..nt).into_par_iter().try_for_each(|t| {
             let prim = self.prim_ids[t] as usize;
-            let verts = mesh.triangle(prim);
-            let expect = crate::mesh::prepared_triangle(verts);
-            if self.triangles[t] != expect {
-                return Err(format!("stored triangle {t} differs from mesh triangle {prim}"));
-            }
+            let verts = match mesh {
+                Some(mesh) => {
+                    let verts = mesh.triangle(prim);
+                    if self.triangles[t] != crate::mesh::prepared_triangle(verts) {
+                        return Err(format!("stored triangle {t} differs from mesh triangle {prim}"));
+                    }
+                    verts
+                }
+                None => self.triangles[t],
+            };
             let mut node = tri_leaf[t];
             loop {
                 for v in verts {

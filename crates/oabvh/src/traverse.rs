@@ -3,7 +3,7 @@
 //! and triangle tests, nearer child first, skipping anything farther than the best hit.
 
 use crate::bvh::{Bvh, Hulls, Node};
-use crate::geom::{intersect_triangle, Hit, Hull, PreparedRay, Ray};
+use crate::geom::{intersect_triangle, Aabb, Hit, Hull, PreparedRay, Ray};
 use glam::Vec3;
 
 /// Choices for a traversal.
@@ -94,6 +94,7 @@ struct View<'a, H> {
     hulls: &'a [H],
     tris: &'a [[Vec3; 3]],
     prims: &'a [u32],
+    bounds: &'a Aabb,
 }
 
 #[inline(always)]
@@ -104,7 +105,7 @@ fn traverse<H: Hull, const ANY: bool>(
     c: &mut Counters,
 ) -> Option<Hit> {
     c.rays += 1;
-    let r = PreparedRay::new(ray);
+    let r = PreparedRay::new(ray).padded_for(v.bounds);
     let mut best = Hit {
         prim: u32::MAX,
         t: ray.tmax,
@@ -208,6 +209,7 @@ impl Bvh {
                     hulls: h,
                     tris: &self.triangles,
                     prims: &self.prim_ids,
+                    bounds: &self.bounds,
                 },
                 ray,
                 opts,
@@ -219,6 +221,7 @@ impl Bvh {
                     hulls: h,
                     tris: &self.triangles,
                     prims: &self.prim_ids,
+                    bounds: &self.bounds,
                 },
                 ray,
                 opts,

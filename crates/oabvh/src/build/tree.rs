@@ -1,7 +1,7 @@
 //! The binary tree builders produce, and its flattening into a [`Bvh`].
 
 use crate::bvh::{Bvh, Hulls, Node};
-use crate::geom::Hull;
+use crate::geom::{Aabb, Hull};
 use glam::Vec3;
 
 /// Leaves are the triangles (id = triangle number, `0..n`); inner node `n + i` has
@@ -47,11 +47,13 @@ impl<H: Hull> BuildTree<H> {
                 stack.push((l, j));
             }
         }
+        let bounds = Aabb::from_points(triangles.iter().flatten());
         Bvh {
             nodes,
             hulls: wrap(hulls),
             prim_ids,
             triangles,
+            bounds,
         }
     }
 }

@@ -87,14 +87,14 @@ impl Aabb {
     }
 
     /// The slab test: the entry distance (at least `tmin`) if the ray meets the box before
-    /// `tmax`. Conservative: the far distance is widened by 2γ(3) (Ize 2013), so rounding
-    /// never loses an intersection; a ray parallel to a slab gives ±∞, never NaN trouble.
+    /// `tmax`. Conservative: the far distance is widened by 2γ(3) (Ize 2013), and the
+    /// slabs by the ray's padding (folded into two shifted origins, so it costs nothing
+    /// here); a ray parallel to a slab gives ±∞, never NaN trouble.
     #[inline]
     pub fn intersect(&self, r: &PreparedRay, tmax: f32) -> Option<f32> {
-        let o = r.ray.origin;
         let inv = r.inv_dir;
-        let t0 = (self.min - o) * inv;
-        let t1 = (self.max - o) * inv;
+        let t0 = (self.min - r.origin_lo) * inv;
+        let t1 = (self.max - r.origin_hi) * inv;
         // For 0·∞ = NaN (origin on a slab plane of a parallel ray) the compare-based min/max
         // return the other operand, which keeps the test conservative.
         let tn = Vec3::new(fmin(t0.x, t1.x), fmin(t0.y, t1.y), fmin(t0.z, t1.z));

@@ -126,8 +126,8 @@ impl Obb {
     /// meets the box before `tmax`.
     ///
     /// Conservative: transforming the ray into the frame rounds by a few ε of the distance
-    /// between the origin and the box, so the slabs are widened by 16ε(|o − c|₁ + |h|₁)
-    /// (per ray and box), which bounds that error where the ray is inside the box.
+    /// between the origin and the box; the slabs are widened by the ray's padding
+    /// ([`PreparedRay::padded_for`]), which bounds that error inside the scene.
     #[inline]
     pub fn intersect(&self, r: &PreparedRay, tmax: f32) -> Option<f32> {
         let u = r.ray.origin - self.center;
@@ -135,8 +135,7 @@ impl Obb {
         let [a0, a1, a2] = self.axes;
         let o = Vec3::new(a0.dot(u), a1.dot(u), a2.dot(u));
         let dl = Vec3::new(a0.dot(d), a1.dot(d), a2.dot(d));
-        let pad = 16.0 * EPS * (u.abs().element_sum() + self.half.element_sum());
-        let h = self.half + Vec3::splat(pad);
+        let h = self.half + Vec3::splat(r.pad);
         let inv = Vec3::ONE / dl;
         let t0 = (-h - o) * inv;
         let t1 = (h - o) * inv;

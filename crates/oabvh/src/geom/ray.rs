@@ -55,6 +55,12 @@ pub struct PreparedRay {
     pub ray: Ray,
     /// Componentwise 1/dir (±∞ for zero components).
     pub inv_dir: Vec3,
+    /// Slab planes are moved outwards by this much (see [`PreparedRay::padded_for`]).
+    pub pad: f32,
+    /// Origin shifted by +pad (for the lower slab planes of AABB tests).
+    pub(crate) origin_lo: Vec3,
+    /// Origin shifted by −pad (for the upper slab planes).
+    pub(crate) origin_hi: Vec3,
     /// Watertight test: the dominant axis and the two others, in winding order.
     pub(crate) k: [usize; 3],
     /// Watertight test: shear constants.
@@ -86,9 +92,30 @@ impl PreparedRay {
         let shear = Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]);
         Self {
             ray: *ray,
+            pad: 0.0,
+            origin_lo: ray.origin,
+            origin_hi: ray.origin,
             inv_dir: Vec3::ONE / d,
             k: [kx, ky, kz],
             shear,
         }
+    }
+
+    /// Pads every hull test of this ray for a scene within `scene`, so that no hull
+    /// misses a hit the triangle test reports.
+    ///
+    /// Both the watertight triangle test and the transform of the ray into an oriented
+    /// box's frame round by a few ε of the distance between the ray origin and the
+    /// geometry; the triangle test may thus accept a point that far outside its triangle.
+    /// Widening every slab by 32ε·(|o − c|₁ + 3|h|₁), c and h the centre and half extent
+    /// of the scene's bounding box, bounds both for every point of the scene.
+    pub fn padded_for(mut self, scene: &super::Aabb) -> Self {
+        let c = scene.center();
+        let h = scene.extent() * 0.5;
+        let pad = 32.0 * super::EPS * ((self.ray.origin - c).abs().element_sum() + 3.0 * h.abs().element_sum());
+        self.pad = pad;
+        self.origin_lo = self.ray.origin + Vec3::splat(pad);
+        self.origin_hi = self.ray.origin - Vec3::splat(pad);
+        self
     }
 }

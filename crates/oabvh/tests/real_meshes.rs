@@ -1,0 +1,67 @@
+//! BVH hits equal brute-force hits on real meshes, for every builder and hull, on 100k
+//! random rays and on the rays of the SPEC.md cameras.
+
+mod common;
+use common::*;
+use oabvh::rays::{random_rays, Camera};
+use oabvh::{Builder, HullKind, Mesh};
+
+fn rays_for(mesh: &Mesh) -> Vec<oabvh::Ray> {
+    let mut rays = random_rays(mesh, 100_000, 3);
+    let b = mesh.bounds();
+    rays.extend(Camera::primary(&b).rays(128, 128));
+    rays.extend(Camera::inside(&b).rays(128, 128));
+    rays
+}
+
+const NO_REFERENCE: [(Builder, HullKind); 4] = [
+    (Builder::Ploc, HullKind::Obb),
+    (Builder::Ploc, HullKind::Aabb),
+    (Builder::Sah, HullKind::Aabb),
+    (Builder::Sah, HullKind::Obb),
+];
+
+#[test]
+fn teapot_all_builders() {
+    let m = repo_mesh("teapot.obj");
+    assert_eq!(m.len(), 992);
+    check_against_brute(&m, &rays_for(&m), &ALL_CONFIGS);
+}
+
+#[test]
+fn small_bunny_all_builders() {
+    let m = repo_mesh("bunny-small.obj");
+    assert_eq!(m.len(), 3674);
+    check_against_brute(&m, &rays_for(&m), &ALL_CONFIGS);
+}
+
+#[test]
+fn bunny() {
+    let Some(m) = shared_mesh("bunny.obj") else { return };
+    assert_eq!(m.len(), 69_451);
+    check_against_brute(&m, &rays_for(&m), &NO_REFERENCE);
+}
+
+#[test]
+fn sponza() {
+    let Some(m) = shared_mesh("sponza.obj") else { return };
+    assert_eq!(m.len(), 66_454);
+    check_against_brute(&m, &rays_for(&m), &NO_REFERENCE);
+}
+
+#[test]
+fn curtains() {
+    let Some(m) = shared_mesh("curtains.obj") else { return };
+    assert_eq!(m.len(), 55_115);
+    check_against_brute(&m, &rays_for(&m), &NO_REFERENCE);
+}
+
+/// The reference builder on a slice of a real architectural mesh, where thin slanted
+/// polygons abound: the first 4,000 triangles of sponza.
+#[test]
+fn sponza_slice_reference() {
+    let Some(m) = shared_mesh("sponza.obj") else { return };
+    let tris = m.triangles[..4000].to_vec();
+    let slice = Mesh::new("sponza[..4000]", m.positions.clone(), tris).unwrap();
+    check_against_brute(&slice, &rays_for(&slice), &[(Builder::Reference, HullKind::Obb), (Builder::Reference, HullKind::Aabb)]);
+}
