@@ -14,7 +14,11 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 #[derive(Parser)]
-#[command(name = "oabvh", version, about = "Agglomerative OBB/AABB bounding volume hierarchies for ray tracing triangle meshes")]
+#[command(
+    name = "oabvh",
+    version,
+    about = "Agglomerative OBB/AABB bounding volume hierarchies for ray tracing triangle meshes"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -129,7 +133,12 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
     let threads = set_threads(a.common.threads)?;
     let mesh = load_mesh(&a.mesh)?;
     let (bvh, build_ms) = build_with_progress(&mesh, &a.common)?;
-    bvh.validate(&mesh).map_err(|e| format!("{}: internal error, invalid hierarchy: {e}", a.mesh.display()))?;
+    bvh.validate(&mesh).map_err(|e| {
+        format!(
+            "{}: internal error, invalid hierarchy: {e}",
+            a.mesh.display()
+        )
+    })?;
     let s = bvh.stats();
     if let Some(out) = &a.output {
         oabvh::io::save(&bvh, out).map_err(|e| e.to_string())?;
@@ -151,7 +160,10 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
     } else {
         println!("mesh       {}", a.mesh.display());
         println!("triangles  {}", s.triangles);
-        println!("hierarchy  {}+{}: {} nodes, {} leaves, depth {}", a.common.builder, a.common.hull, s.nodes, s.leaves, s.depth);
+        println!(
+            "hierarchy  {}+{}: {} nodes, {} leaves, depth {}",
+            a.common.builder, a.common.hull, s.nodes, s.leaves, s.depth
+        );
         println!("SAH cost   {:.3}", s.sah_cost);
         println!("build      {:.1} ms on {} threads", build_ms, threads);
         if let Some(out) = &a.output {
@@ -163,19 +175,28 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
 
 fn cmd_trace(a: TraceArgs) -> Result<(), String> {
     let threads = set_threads(a.common.threads)?;
-    let text = std::fs::read_to_string(&a.rays).map_err(|e| format!("{}: {e}", a.rays.display()))?;
-    let rays = oabvh::rays::parse_rays(&a.rays.display().to_string(), &text).map_err(|e| e.to_string())?;
+    let text =
+        std::fs::read_to_string(&a.rays).map_err(|e| format!("{}: {e}", a.rays.display()))?;
+    let rays =
+        oabvh::rays::parse_rays(&a.rays.display().to_string(), &text).map_err(|e| e.to_string())?;
     let mesh = load_mesh(&a.mesh)?;
     let (bvh, build_ms) = match &a.bvh {
         Some(path) => {
             let bvh = oabvh::io::load(path).map_err(|e| e.to_string())?;
-            bvh.validate(&mesh)
-                .map_err(|e| format!("{}: does not belong to {}: {e}", path.display(), a.mesh.display()))?;
+            bvh.validate(&mesh).map_err(|e| {
+                format!(
+                    "{}: does not belong to {}: {e}",
+                    path.display(),
+                    a.mesh.display()
+                )
+            })?;
             (bvh, 0.0)
         }
         None => build_with_progress(&mesh, &a.common)?,
     };
-    let opts = TraceOptions { push_to_origin: a.push_to_origin };
+    let opts = TraceOptions {
+        push_to_origin: a.push_to_origin,
+    };
     let t = Instant::now();
     let results: Vec<(Option<oabvh::Hit>, Counters)> = rays
         .par_iter()

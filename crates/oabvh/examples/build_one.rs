@@ -9,5 +9,9 @@ fn main() {
     let opts = BuildOptions::new(a[1].parse().unwrap(), a[2].parse().unwrap());
     let t = Instant::now();
     let bvh = build(&mesh, &opts).unwrap();
-    println!("{:.1} ms, sah {:.2}", t.elapsed().as_secs_f64() * 1e3, bvh.sah_cost());
+    println!(
+        "{:.1} ms, sah {:.2}",
+        t.elapsed().as_secs_f64() * 1e3,
+        bvh.sah_cost()
+    );
 }

@@ -222,7 +222,11 @@ impl Bvh {
             return Err(format!("{} hulls for {} nodes", hulls.len(), nn));
         }
         if self.prim_ids.len() != nt {
-            return Err(format!("{} triangle ids for {} triangles", self.prim_ids.len(), nt));
+            return Err(format!(
+                "{} triangle ids for {} triangles",
+                self.prim_ids.len(),
+                nt
+            ));
         }
         if let Some(mesh) = mesh {
             if nt != mesh.len() {
@@ -239,13 +243,21 @@ impl Bvh {
             if n.is_leaf() {
                 let end = n.first as usize + n.count as usize;
                 if end > nt {
-                    return Err(format!("leaf {i}: triangles {}..{end} out of range", n.first));
+                    return Err(format!(
+                        "leaf {i}: triangles {}..{end} out of range",
+                        n.first
+                    ));
                 }
-                for t in n.first as usize..end {
-                    if tri_leaf[t] != u32::MAX {
+                for (t, leaf) in tri_leaf
+                    .iter_mut()
+                    .enumerate()
+                    .take(end)
+                    .skip(n.first as usize)
+                {
+                    if *leaf != u32::MAX {
                         return Err(format!("stored triangle {t} is in two leaves"));
                     }
-                    tri_leaf[t] = i;
+                    *leaf = i;
                 }
             } else {
                 for c in [n.first, n.first.wrapping_add(1)] {
@@ -270,7 +282,9 @@ impl Bvh {
         for (t, &p) in self.prim_ids.iter().enumerate() {
             let p = p as usize;
             if p >= nt || seen[p] {
-                return Err(format!("triangle id {p} at {t} is out of range or repeated"));
+                return Err(format!(
+                    "triangle id {p} at {t} is out of range or repeated"
+                ));
             }
             seen[p] = true;
         }
@@ -281,7 +295,9 @@ impl Bvh {
                 Some(mesh) => {
                     let verts = mesh.triangle(prim);
                     if self.triangles[t] != crate::mesh::prepared_triangle(verts) {
-                        return Err(format!("stored triangle {t} differs from mesh triangle {prim}"));
+                        return Err(format!(
+                            "stored triangle {t} differs from mesh triangle {prim}"
+                        ));
                     }
                     verts
                 }

@@ -36,10 +36,17 @@ pub fn to_bytes(bvh: &Bvh) -> Vec<u8> {
         out.extend_from_slice(&n.count.to_le_bytes());
     }
     match &bvh.hulls {
-        Hulls::Aabb(h) => h.iter().for_each(|b| put_f32s(&mut out, &[b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z])),
+        Hulls::Aabb(h) => h.iter().for_each(|b| {
+            put_f32s(
+                &mut out,
+                &[b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z],
+            )
+        }),
         Hulls::Obb(h) => h.iter().for_each(|b| {
             put_f32s(&mut out, &b.center.to_array());
-            b.axes.iter().for_each(|a| put_f32s(&mut out, &a.to_array()));
+            b.axes
+                .iter()
+                .for_each(|a| put_f32s(&mut out, &a.to_array()));
             put_f32s(&mut out, &b.half.to_array());
         }),
     }
@@ -55,7 +62,8 @@ pub fn to_bytes(bvh: &Bvh) -> Vec<u8> {
 /// Writes a hierarchy to a file.
 pub fn save(bvh: &Bvh, path: impl AsRef<Path>) -> Result<(), InputError> {
     let path = path.as_ref();
-    std::fs::write(path, to_bytes(bvh)).map_err(|e| InputError::file(path.display().to_string(), e.to_string()))
+    std::fs::write(path, to_bytes(bvh))
+        .map_err(|e| InputError::file(path.display().to_string(), e.to_string()))
 }
 
 /// Reads a hierarchy from a file and validates it.
@@ -92,7 +100,10 @@ pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
     }
     let version = u16::from_le_bytes([bytes[6], bytes[7]]);
     if version != VERSION {
-        return Err(InputError::file(name, format!("unsupported .oabvh version {version} (expected {VERSION})")));
+        return Err(InputError::file(
+            name,
+            format!("unsupported .oabvh version {version} (expected {VERSION})"),
+        ));
     }
     let obb = match bytes[8] {
         0 => false,
@@ -114,7 +125,12 @@ pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
     }
     let (nn, nt) = (nn as usize, nt as usize);
     let mut c = Cursor(&bytes[HEADER..]);
-    let nodes: Vec<Node> = (0..nn).map(|_| Node { first: c.u32(), count: c.u32() }).collect();
+    let nodes: Vec<Node> = (0..nn)
+        .map(|_| Node {
+            first: c.u32(),
+            count: c.u32(),
+        })
+        .collect();
     let hulls = if obb {
         Hulls::Obb(
             (0..nn)
@@ -126,7 +142,14 @@ pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
                 .collect(),
         )
     } else {
-        Hulls::Aabb((0..nn).map(|_| Aabb { min: c.vec3(), max: c.vec3() }).collect())
+        Hulls::Aabb(
+            (0..nn)
+                .map(|_| Aabb {
+                    min: c.vec3(),
+                    max: c.vec3(),
+                })
+                .collect(),
+        )
     };
     let prim_ids: Vec<u32> = (0..nt).map(|_| c.u32()).collect();
     let triangles: Vec<[Vec3; 3]> = (0..nt).map(|_| [c.vec3(), c.vec3(), c.vec3()]).collect();
@@ -141,6 +164,7 @@ pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
         triangles,
         bounds,
     };
-    bvh.validate_self().map_err(|e| InputError::file(name, format!("invalid hierarchy: {e}")))?;
+    bvh.validate_self()
+        .map_err(|e| InputError::file(name, format!("invalid hierarchy: {e}")))?;
     Ok(bvh)
 }

@@ -26,7 +26,11 @@ impl Camera {
     /// view is within about 8° of vertical (SPEC.md).
     pub fn look_at(eye: Vec3, target: Vec3) -> Self {
         let fwd = (target - eye).normalize_or(Vec3::NEG_Z);
-        let up = if fwd.y.abs() > 8f32.to_radians().cos() { Vec3::Z } else { Vec3::Y };
+        let up = if fwd.y.abs() > 8f32.to_radians().cos() {
+            Vec3::Z
+        } else {
+            Vec3::Y
+        };
         Self {
             eye,
             target,
@@ -98,7 +102,7 @@ pub fn diffuse_rays(
 ) -> Vec<Ray> {
     let offset = 1e-4 * bounds.extent().length();
     let hits: Vec<Option<Hit>> = incoming.par_iter().map(&trace).collect();
-    let mut rng = Rng::new(0xD1FF_05E);
+    let mut rng = Rng::new(0x0D1F_F05E);
     let mut out = Vec::new();
     for (r, h) in incoming.iter().zip(hits) {
         let Some(h) = h else { continue };
@@ -113,7 +117,8 @@ pub fn diffuse_rays(
         let (u1, u2) = (rng.f32(), rng.f32());
         let (s, phi) = (u1.sqrt(), std::f32::consts::TAU * u2);
         let (t1, t2) = n.any_orthonormal_pair();
-        let dir = (t1 * (s * phi.cos()) + t2 * (s * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt()).normalize();
+        let dir = (t1 * (s * phi.cos()) + t2 * (s * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt())
+            .normalize();
         out.push(Ray::new(r.at(h.t) + n * offset, dir));
     }
     out
@@ -129,7 +134,11 @@ pub fn random_rays(mesh: &Mesh, count: usize, seed: u64) -> Vec<Ray> {
     let mut rng = Rng::new(seed);
     (0..count)
         .map(|i| {
-            let o = c + Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * e;
+            let o = c + Vec3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            ) * e;
             if i % 2 == 0 {
                 Ray::new(o, rng.unit_vector())
             } else {
@@ -153,22 +162,36 @@ pub fn parse_rays(file: &str, text: &str) -> Result<Vec<Ray>, InputError> {
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        let vals: Result<Vec<f32>, _> = line.split_ascii_whitespace().map(str::parse::<f32>).collect();
-        let vals = vals.map_err(|_| InputError::line(file, i + 1, format!("not a number in '{line}'")))?;
+        let vals: Result<Vec<f32>, _> = line
+            .split_ascii_whitespace()
+            .map(str::parse::<f32>)
+            .collect();
+        let vals =
+            vals.map_err(|_| InputError::line(file, i + 1, format!("not a number in '{line}'")))?;
         if vals.len() != 6 && vals.len() != 8 {
             return Err(InputError::line(
                 file,
                 i + 1,
-                format!("expected 6 or 8 numbers (ox oy oz dx dy dz [tmin tmax]), found {}", vals.len()),
+                format!(
+                    "expected 6 or 8 numbers (ox oy oz dx dy dz [tmin tmax]), found {}",
+                    vals.len()
+                ),
             ));
         }
-        let mut r = Ray::new(Vec3::new(vals[0], vals[1], vals[2]), Vec3::new(vals[3], vals[4], vals[5]));
+        let mut r = Ray::new(
+            Vec3::new(vals[0], vals[1], vals[2]),
+            Vec3::new(vals[3], vals[4], vals[5]),
+        );
         if vals.len() == 8 {
             r.tmin = vals[6];
             r.tmax = vals[7];
         }
         if !r.origin.is_finite() || !r.dir.is_finite() || r.tmin.is_nan() || r.tmax.is_nan() {
-            return Err(InputError::line(file, i + 1, "origin and direction must be finite, tmin and tmax numbers"));
+            return Err(InputError::line(
+                file,
+                i + 1,
+                "origin and direction must be finite, tmin and tmax numbers",
+            ));
         }
         if r.dir == Vec3::ZERO {
             return Err(InputError::line(file, i + 1, "direction is zero"));

@@ -201,7 +201,12 @@ fn traverse<H: Hull, const ANY: bool>(
 }
 
 impl Bvh {
-    fn dispatch<const ANY: bool>(&self, ray: &Ray, opts: TraceOptions, c: &mut Counters) -> Option<Hit> {
+    fn dispatch<const ANY: bool>(
+        &self,
+        ray: &Ray,
+        opts: TraceOptions,
+        c: &mut Counters,
+    ) -> Option<Hit> {
         match &self.hulls {
             Hulls::Aabb(h) => traverse::<_, ANY>(
                 &View {
@@ -236,7 +241,12 @@ impl Bvh {
     }
 
     /// [`Bvh::intersect`] with options, adding the work done to `counters`.
-    pub fn intersect_with(&self, ray: &Ray, opts: TraceOptions, counters: &mut Counters) -> Option<Hit> {
+    pub fn intersect_with(
+        &self,
+        ray: &Ray,
+        opts: TraceOptions,
+        counters: &mut Counters,
+    ) -> Option<Hit> {
         self.dispatch::<false>(ray, opts, counters)
     }
 
@@ -247,7 +257,12 @@ impl Bvh {
     }
 
     /// Any hit with `tmin < t < tmax`, not necessarily the closest, counting work.
-    pub fn any_hit_with(&self, ray: &Ray, opts: TraceOptions, counters: &mut Counters) -> Option<Hit> {
+    pub fn any_hit_with(
+        &self,
+        ray: &Ray,
+        opts: TraceOptions,
+        counters: &mut Counters,
+    ) -> Option<Hit> {
         self.dispatch::<true>(ray, opts, counters)
     }
 }

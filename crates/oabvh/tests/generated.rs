@@ -2,9 +2,9 @@
 
 mod common;
 use common::*;
+use oabvh::glam::Vec3;
 use oabvh::mesh::{corrugated_roof, random_soup, uv_sphere, RoofParams};
 use oabvh::rays::{random_rays, Camera};
-use oabvh::glam::Vec3;
 
 fn rays_for(mesh: &oabvh::Mesh, n: usize) -> Vec<oabvh::Ray> {
     let mut rays = random_rays(mesh, n, 7);

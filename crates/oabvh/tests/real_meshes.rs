@@ -37,21 +37,27 @@ fn small_bunny_all_builders() {
 
 #[test]
 fn bunny() {
-    let Some(m) = shared_mesh("bunny.obj") else { return };
+    let Some(m) = shared_mesh("bunny.obj") else {
+        return;
+    };
     assert_eq!(m.len(), 69_451);
     check_against_brute(&m, &rays_for(&m), &NO_REFERENCE);
 }
 
 #[test]
 fn sponza() {
-    let Some(m) = shared_mesh("sponza.obj") else { return };
+    let Some(m) = shared_mesh("sponza.obj") else {
+        return;
+    };
     assert_eq!(m.len(), 66_454);
     check_against_brute(&m, &rays_for(&m), &NO_REFERENCE);
 }
 
 #[test]
 fn curtains() {
-    let Some(m) = shared_mesh("curtains.obj") else { return };
+    let Some(m) = shared_mesh("curtains.obj") else {
+        return;
+    };
     assert_eq!(m.len(), 55_115);
     check_against_brute(&m, &rays_for(&m), &NO_REFERENCE);
 }
@@ -60,8 +66,17 @@ fn curtains() {
 /// polygons abound: the first 4,000 triangles of sponza.
 #[test]
 fn sponza_slice_reference() {
-    let Some(m) = shared_mesh("sponza.obj") else { return };
+    let Some(m) = shared_mesh("sponza.obj") else {
+        return;
+    };
     let tris = m.triangles[..4000].to_vec();
     let slice = Mesh::new("sponza[..4000]", m.positions.clone(), tris).unwrap();
-    check_against_brute(&slice, &rays_for(&slice), &[(Builder::Reference, HullKind::Obb), (Builder::Reference, HullKind::Aabb)]);
+    check_against_brute(
+        &slice,
+        &rays_for(&slice),
+        &[
+            (Builder::Reference, HullKind::Obb),
+            (Builder::Reference, HullKind::Aabb),
+        ],
+    );
 }

@@ -133,10 +133,15 @@ pub(crate) fn cluster<F: Fitter>(
 ) -> BuildTree<F::Hull> {
     let n = tris.len();
     let mut hulls: Vec<F::Hull> = Vec::with_capacity(2 * n - 1);
-    tris.par_iter().map(|t| f.leaf_hull(t)).collect_into_vec(&mut hulls);
+    tris.par_iter()
+        .map(|t| f.leaf_hull(t))
+        .collect_into_vec(&mut hulls);
     let mut children: Vec<[u32; 2]> = Vec::with_capacity(n.saturating_sub(1));
     let mut ids = order;
-    let mut shapes: Vec<F::Shape> = ids.par_iter().map(|&i| f.leaf_shape(&tris[i as usize])).collect();
+    let mut shapes: Vec<F::Shape> = ids
+        .par_iter()
+        .map(|&i| f.leaf_shape(&tris[i as usize]))
+        .collect();
     while ids.len() > 1 {
         let m = ids.len();
         let nn = nearest(f, &shapes, search);
@@ -184,7 +189,11 @@ pub(crate) fn cluster<F: Fitter>(
                         }
                         Fate::Merges(j) => {
                             let s = f.merge(&shapes[i], &shapes[j]);
-                            out_hulls[p] = f.parent_hull(&s, child(&hulls, tris, ids[i]), child(&hulls, tris, ids[j]));
+                            out_hulls[p] = f.parent_hull(
+                                &s,
+                                child(&hulls, tris, ids[i]),
+                                child(&hulls, tris, ids[j]),
+                            );
                             out_children[p] = [ids[i], ids[j]];
                             out_ids[k] = first_new + (pair_base[c] + p) as u32;
                             out_shapes[k] = s;

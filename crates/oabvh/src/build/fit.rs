@@ -32,7 +32,12 @@ pub(crate) trait Fitter: Sync {
     /// Surface area of the hull of the union of two clusters.
     fn merged_cost(&self, a: &Self::Shape, b: &Self::Shape) -> f32;
     /// The final hull of a node whose subtree's shape is `merged`.
-    fn parent_hull(&self, merged: &Self::Shape, a: Child<Self::Hull>, b: Child<Self::Hull>) -> Self::Hull;
+    fn parent_hull(
+        &self,
+        merged: &Self::Shape,
+        a: Child<Self::Hull>,
+        b: Child<Self::Hull>,
+    ) -> Self::Hull;
 }
 
 /// Axis aligned boxes: the shape is the box.
@@ -162,8 +167,8 @@ impl Fitter for ObbFitter {
         let mut s = FrameExtents::default();
         for (k, f) in self.frames.iter().enumerate() {
             for p in tri {
-                for a in 0..3 {
-                    let d = f[a].dot(*p);
+                for (a, axis) in f.iter().enumerate() {
+                    let d = axis.dot(*p);
                     s.lo[a][k] = s.lo[a][k].min(d);
                     s.hi[a][k] = s.hi[a][k].max(d);
                 }

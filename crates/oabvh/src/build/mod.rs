@@ -30,7 +30,13 @@ impl fmt::Display for BuildError {
 
 impl std::error::Error for BuildError {}
 
-fn run<F: Fitter>(f: &F, tris: &[[Vec3; 3]], prepared: &[[Vec3; 3]], opts: &BuildOptions, wrap: fn(Vec<F::Hull>) -> Hulls) -> Bvh {
+fn run<F: Fitter>(
+    f: &F,
+    tris: &[[Vec3; 3]],
+    prepared: &[[Vec3; 3]],
+    opts: &BuildOptions,
+    wrap: fn(Vec<F::Hull>) -> Hulls,
+) -> Bvh {
     let tree = match opts.builder {
         Builder::Ploc => ploc::build(f, tris, opts),
         Builder::Reference => reference::build(f, tris, opts),
@@ -44,7 +50,10 @@ fn run<F: Fitter>(f: &F, tris: &[[Vec3; 3]], prepared: &[[Vec3; 3]], opts: &Buil
 /// Builds a hierarchy over `mesh` with `opts`. Runs on the current rayon thread pool.
 pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, BuildError> {
     if mesh.is_empty() {
-        return Err(BuildError(format!("{}: the mesh has no triangles", mesh.name)));
+        return Err(BuildError(format!(
+            "{}: the mesh has no triangles",
+            mesh.name
+        )));
     }
     if opts.builder == Builder::Reference && mesh.len() > opts.reference_max_triangles {
         return Err(BuildError(format!(
@@ -55,7 +64,10 @@ pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, BuildError> {
         )));
     }
     let tris: Vec<[Vec3; 3]> = (0..mesh.len()).map(|i| mesh.triangle(i)).collect();
-    let prepared: Vec<[Vec3; 3]> = tris.iter().map(|&t| crate::mesh::prepared_triangle(t)).collect();
+    let prepared: Vec<[Vec3; 3]> = tris
+        .iter()
+        .map(|&t| crate::mesh::prepared_triangle(t))
+        .collect();
     Ok(match opts.hull {
         HullKind::Aabb => run(&AabbFitter, &tris, &prepared, opts, Hulls::Aabb),
         HullKind::Obb => run(

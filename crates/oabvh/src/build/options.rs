@@ -39,7 +39,9 @@ impl FromStr for Builder {
             "ploc" => Ok(Builder::Ploc),
             "reference" => Ok(Builder::Reference),
             "sah" => Ok(Builder::Sah),
-            _ => Err(format!("unknown builder '{s}' (expected ploc, reference or sah)")),
+            _ => Err(format!(
+                "unknown builder '{s}' (expected ploc, reference or sah)"
+            )),
         }
     }
 }

@@ -9,8 +9,21 @@ use super::BuildOptions;
 use glam::Vec3;
 use rayon::prelude::*;
 
-pub(crate) fn build<F: Fitter>(f: &F, tris: &[[Vec3; 3]], opts: &BuildOptions) -> BuildTree<F::Hull> {
-    let centroids: Vec<Vec3> = tris.par_iter().map(|t| (t[0] + t[1] + t[2]) / 3.0).collect();
+pub(crate) fn build<F: Fitter>(
+    f: &F,
+    tris: &[[Vec3; 3]],
+    opts: &BuildOptions,
+) -> BuildTree<F::Hull> {
+    let centroids: Vec<Vec3> = tris
+        .par_iter()
+        .map(|t| (t[0] + t[1] + t[2]) / 3.0)
+        .collect();
     let order = super::morton::sorted_order(&centroids);
-    cluster(f, tris, order, Search::Window(opts.ploc_radius.max(1)), opts)
+    cluster(
+        f,
+        tris,
+        order,
+        Search::Window(opts.ploc_radius.max(1)),
+        opts,
+    )
 }

@@ -8,6 +8,10 @@ use super::tree::BuildTree;
 use super::BuildOptions;
 use glam::Vec3;
 
-pub(crate) fn build<F: Fitter>(f: &F, tris: &[[Vec3; 3]], opts: &BuildOptions) -> BuildTree<F::Hull> {
+pub(crate) fn build<F: Fitter>(
+    f: &F,
+    tris: &[[Vec3; 3]],
+    opts: &BuildOptions,
+) -> BuildTree<F::Hull> {
     cluster(f, tris, (0..tris.len() as u32).collect(), Search::All, opts)
 }

@@ -41,7 +41,9 @@ fn split<F: Fitter>(ctx: &Ctx<F>, prims: &mut [u32]) -> Option<usize> {
             continue;
         }
         let scale = BINS as f32 / ext[axis];
-        let bin_of = |p: u32| (((ctx.centroids[p as usize][axis] - cb.min[axis]) * scale) as usize).min(BINS - 1);
+        let bin_of = |p: u32| {
+            (((ctx.centroids[p as usize][axis] - cb.min[axis]) * scale) as usize).min(BINS - 1)
+        };
         let mut bounds = [Aabb::EMPTY; BINS];
         let mut counts = [0usize; BINS];
         for &p in prims.iter() {
@@ -75,8 +77,10 @@ fn split<F: Fitter>(ctx: &Ctx<F>, prims: &mut [u32]) -> Option<usize> {
     }
     let (_, axis, boundary) = best?;
     let scale = BINS as f32 / ext[axis];
-    let goes_left =
-        |p: u32| ((((ctx.centroids[p as usize][axis] - cb.min[axis]) * scale) as usize).min(BINS - 1)) < boundary;
+    let goes_left = |p: u32| {
+        ((((ctx.centroids[p as usize][axis] - cb.min[axis]) * scale) as usize).min(BINS - 1))
+            < boundary
+    };
     let mut i = 0;
     for j in 0..prims.len() {
         if goes_left(prims[j]) {
@@ -104,7 +108,11 @@ fn build_rec<F: Fitter>(
         }
         return (prims[0], ctx.f.leaf_shape(&ctx.tris[p]), ctx.leaf_hulls[p]);
     }
-    let mid = if depth < MAX_SAH_DEPTH { split(ctx, prims) } else { None };
+    let mid = if depth < MAX_SAH_DEPTH {
+        split(ctx, prims)
+    } else {
+        None
+    };
     let mid = match mid {
         Some(m) if m > 0 && m < prims.len() => m,
         _ => {
@@ -132,14 +140,24 @@ fn build_rec<F: Fitter>(
     let tri = |id: u32| ctx.tris.get(id as usize).filter(|_| (id as usize) < ctx.n);
     let hull = ctx.f.parent_hull(
         &shape,
-        Child { hull: &lh, tri: tri(li) },
-        Child { hull: &rh, tri: tri(ri) },
+        Child {
+            hull: &lh,
+            tri: tri(li),
+        },
+        Child {
+            hull: &rh,
+            tri: tri(ri),
+        },
     );
     *root_slot = ([li, ri], hull);
     (base, shape, hull)
 }
 
-pub(crate) fn build<F: Fitter>(f: &F, tris: &[[Vec3; 3]], opts: &BuildOptions) -> BuildTree<F::Hull> {
+pub(crate) fn build<F: Fitter>(
+    f: &F,
+    tris: &[[Vec3; 3]],
+    opts: &BuildOptions,
+) -> BuildTree<F::Hull> {
     use rayon::prelude::*;
     let n = tris.len();
     let boxes: Vec<Aabb> = tris.par_iter().map(Aabb::from_points).collect();

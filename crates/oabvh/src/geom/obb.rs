@@ -41,7 +41,8 @@ impl Obb {
         let mid = (lo + hi) * 0.5;
         let half = (hi - lo) * 0.5;
         let center = axes[0] * mid.x + axes[1] * mid.y + axes[2] * mid.z;
-        let pad = FIT_PAD * (center.abs().element_sum() + half.element_sum() + mid.abs().element_sum())
+        let pad = FIT_PAD
+            * (center.abs().element_sum() + half.element_sum() + mid.abs().element_sum())
             + f32::MIN_POSITIVE;
         Self {
             center,

@@ -112,7 +112,9 @@ impl PreparedRay {
     pub fn padded_for(mut self, scene: &super::Aabb) -> Self {
         let c = scene.center();
         let h = scene.extent() * 0.5;
-        let pad = 32.0 * super::EPS * ((self.ray.origin - c).abs().element_sum() + 3.0 * h.abs().element_sum());
+        let pad = 32.0
+            * super::EPS
+            * ((self.ray.origin - c).abs().element_sum() + 3.0 * h.abs().element_sum());
         self.pad = pad;
         self.origin_lo = self.ray.origin + Vec3::splat(pad);
         self.origin_hi = self.ray.origin - Vec3::splat(pad);

@@ -54,7 +54,11 @@ pub fn fixed_frames() -> &'static [Frame; FIXED_ROTATIONS] {
         // Shoemake's uniform mapping of three Halton coordinates to a unit quaternion.
         let candidates: Vec<Quat> = (1..=4096u32)
             .map(|i| {
-                let (u1, u2, u3) = (radical_inverse(i, 2), radical_inverse(i, 3), radical_inverse(i, 5));
+                let (u1, u2, u3) = (
+                    radical_inverse(i, 2),
+                    radical_inverse(i, 3),
+                    radical_inverse(i, 5),
+                );
                 let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
                 let (t2, t3) = (std::f32::consts::TAU * u2, std::f32::consts::TAU * u3);
                 Quat::from_xyzw(a * t2.sin(), a * t2.cos(), b * t3.sin(), b * t3.cos()).normalize()
@@ -62,7 +66,10 @@ pub fn fixed_frames() -> &'static [Frame; FIXED_ROTATIONS] {
             .collect();
         let mut chosen = vec![Quat::IDENTITY];
         // nearest[c]: closeness of candidate c to the chosen set.
-        let mut nearest: Vec<f32> = candidates.iter().map(|&c| closeness(Quat::IDENTITY, c)).collect();
+        let mut nearest: Vec<f32> = candidates
+            .iter()
+            .map(|&c| closeness(Quat::IDENTITY, c))
+            .collect();
         while chosen.len() < FIXED_ROTATIONS {
             let (best, _) = nearest
                 .iter()
@@ -105,7 +112,10 @@ mod tests {
             .collect();
         for i in 0..qs.len() {
             for j in 0..i {
-                assert!(closeness(qs[i], qs[j]) < 0.99, "frames {i} and {j} nearly coincide");
+                assert!(
+                    closeness(qs[i], qs[j]) < 0.99,
+                    "frames {i} and {j} nearly coincide"
+                );
             }
         }
     }

@@ -35,7 +35,9 @@ pub fn intersect_triangle(ray: &PreparedRay, v: &[Vec3; 3], tmax: f32) -> Option
     let mut vv = ax * cy - ay * cx;
     let mut w = bx * ay - by * ax;
     if u == 0.0 || vv == 0.0 || w == 0.0 {
-        let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+        let (ax, ay, bx, by, cx, cy) = (
+            ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
+        );
         u = (cx * by - cy * bx) as f32;
         vv = (ax * cy - ay * cx) as f32;
         w = (bx * ay - by * ax) as f32;

@@ -16,7 +16,12 @@ pub fn uv_sphere(stacks: u32, slices: u32, radius: f32, center: Vec3) -> Mesh {
             let phi = TAU * j as f32 / slices as f32;
             positions.push(
                 center
-                    + radius * Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin()),
+                    + radius
+                        * Vec3::new(
+                            theta.sin() * phi.cos(),
+                            theta.cos(),
+                            theta.sin() * phi.sin(),
+                        ),
             );
         }
     }
@@ -29,7 +34,12 @@ pub fn uv_sphere(stacks: u32, slices: u32, radius: f32, center: Vec3) -> Mesh {
     }
     for i in 1..stacks - 1 {
         for j in 0..slices {
-            let (a, b, c, d) = (ring(i, j), ring(i, j + 1), ring(i + 1, j + 1), ring(i + 1, j));
+            let (a, b, c, d) = (
+                ring(i, j),
+                ring(i, j + 1),
+                ring(i + 1, j + 1),
+                ring(i + 1, j),
+            );
             triangles.push([a, b, c]);
             triangles.push([a, c, d]);
         }

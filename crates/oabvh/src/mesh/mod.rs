@@ -53,12 +53,13 @@ impl Mesh {
             .map(|e| e.to_ascii_lowercase());
         let mesh = match ext.as_deref() {
             Some("obj") => {
-                let bytes = std::fs::read(path).map_err(|e| InputError::file(&name, e.to_string()))?;
+                let bytes =
+                    std::fs::read(path).map_err(|e| InputError::file(&name, e.to_string()))?;
                 obj::parse(&name, &bytes)?
             }
             Some("ply") => {
-                let file =
-                    std::fs::File::open(path).map_err(|e| InputError::file(&name, e.to_string()))?;
+                let file = std::fs::File::open(path)
+                    .map_err(|e| InputError::file(&name, e.to_string()))?;
                 let len = file.metadata().map(|m| m.len()).unwrap_or(u64::MAX);
                 ply::parse(&name, std::io::BufReader::new(file), len)?
             }
@@ -130,7 +131,10 @@ impl Mesh {
             return Err(InputError::file(&self.name, "the mesh has no triangles"));
         }
         if self.triangles.len() > u32::MAX as usize / 2 {
-            return Err(InputError::file(&self.name, "too many triangles (at most 2^31)"));
+            return Err(InputError::file(
+                &self.name,
+                "too many triangles (at most 2^31)",
+            ));
         }
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
             return Err(InputError::element(
@@ -173,6 +177,8 @@ pub fn prepared_triangle(t: [Vec3; 3]) -> [Vec3; 3] {
 impl Mesh {
     /// All triangles in file order, prepared for the watertight test.
     pub fn prepared_triangles(&self) -> Vec<[Vec3; 3]> {
-        (0..self.len()).map(|i| prepared_triangle(self.triangle(i))).collect()
+        (0..self.len())
+            .map(|i| prepared_triangle(self.triangle(i)))
+            .collect()
     }
 }

@@ -22,13 +22,19 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<Mesh, InputError> {
             .map_err(|_| InputError::line(name, line_no, "line is not valid UTF-8"))?;
         let line = line.split('#').next().unwrap_or("").trim();
         let mut words = line.split_ascii_whitespace();
-        let Some(keyword) = words.next() else { continue };
+        let Some(keyword) = words.next() else {
+            continue;
+        };
         match keyword {
             "v" => {
                 let mut xyz = [0f32; 3];
                 for (k, c) in xyz.iter_mut().enumerate() {
                     let w = words.next().ok_or_else(|| {
-                        InputError::line(name, line_no, format!("vertex has {k} coordinates, needs 3"))
+                        InputError::line(
+                            name,
+                            line_no,
+                            format!("vertex has {k} coordinates, needs 3"),
+                        )
                     })?;
                     *c = w.parse::<f32>().map_err(|_| {
                         InputError::line(name, line_no, format!("bad vertex coordinate '{w}'"))
@@ -53,7 +59,11 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<Mesh, InputError> {
                     let resolved = if idx > 0 {
                         let i = (idx - 1) as usize;
                         if i >= u32::MAX as usize {
-                            return Err(InputError::line(name, line_no, format!("face index {idx} is too large")));
+                            return Err(InputError::line(
+                                name,
+                                line_no,
+                                format!("face index {idx} is too large"),
+                            ));
                         }
                         if i >= max_index.0 {
                             max_index = (i + 1, line_no);
@@ -73,7 +83,11 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<Mesh, InputError> {
                         }
                         positions.len() - back
                     } else {
-                        return Err(InputError::line(name, line_no, "face index 0 (OBJ counts from 1)"));
+                        return Err(InputError::line(
+                            name,
+                            line_no,
+                            "face index 0 (OBJ counts from 1)",
+                        ));
                     };
                     face.push(resolved as u32);
                 }

@@ -6,7 +6,9 @@ use super::Mesh;
 use crate::error::InputError;
 use glam::Vec3;
 use ply_rs_bw::parser::{Parser, Reader};
-use ply_rs_bw::ply::{BeginList, ElementDef, Property, PropertyAccess, PropertyAccessResult, PropertyType};
+use ply_rs_bw::ply::{
+    BeginList, ElementDef, Property, PropertyAccess, PropertyAccessResult, PropertyType,
+};
 use std::io::BufRead;
 
 #[derive(Default)]
@@ -126,13 +128,18 @@ pub(super) fn parse<R: BufRead>(name: &str, source: R, file_len: u64) -> Result<
         match e.line() {
             Some(l) => {
                 // The crate prefixes "Line N: "; keep the line in our location instead.
-                let msg = msg.split_once(": ").map(|(_, m)| m.to_string()).unwrap_or(msg);
+                let msg = msg
+                    .split_once(": ")
+                    .map(|(_, m)| m.to_string())
+                    .unwrap_or(msg);
                 InputError::line(name, l, msg)
             }
             None => InputError::file(name, msg),
         }
     };
-    let header = Parser::<Vertex>::new().read_header(&mut reader).map_err(err)?;
+    let header = Parser::<Vertex>::new()
+        .read_header(&mut reader)
+        .map_err(err)?;
 
     // Reject counts no file of this size could hold before reading anything: every
     // element takes at least one byte (ASCII: at least a digit or a newline).
@@ -171,7 +178,12 @@ pub(super) fn parse<R: BufRead>(name: &str, source: R, file_len: u64) -> Result<
                     .map_err(err)?;
                 positions = verts.into_iter().map(|v| Vec3::from_array(v.0)).collect();
                 if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-                    return Err(InputError::element(name, "vertex", i, "coordinate is not finite"));
+                    return Err(InputError::element(
+                        name,
+                        "vertex",
+                        i,
+                        "coordinate is not finite",
+                    ));
                 }
                 saw_vertex = true;
             }
@@ -186,15 +198,29 @@ pub(super) fn parse<R: BufRead>(name: &str, source: R, file_len: u64) -> Result<
                     .read_payload_for_element(&mut reader, element, &header)
                     .map_err(err)?;
                 for (fi, f) in faces.iter().enumerate() {
-                    let idx = f
-                        .indices()
-                        .ok_or_else(|| InputError::element(name, "face", fi, "negative vertex index"))?;
+                    let idx = f.indices().ok_or_else(|| {
+                        InputError::element(name, "face", fi, "negative vertex index")
+                    })?;
                     if idx.len() < 3 {
                         return Err(InputError::element(
                             name,
                             "face",
                             fi,
                             format!("face has {} vertices, needs at least 3", idx.len()),
+                        ));
+                    }
+                    if let Some(bad) = idx
+                        .iter()
+                        .find(|&&v| saw_vertex && v as usize >= positions.len())
+                    {
+                        return Err(InputError::element(
+                            name,
+                            "face",
+                            fi,
+                            format!(
+                                "vertex index {bad} out of range: the file has {} vertices",
+                                positions.len()
+                            ),
                         ));
                     }
                     for i in 1..idx.len() - 1 {
@@ -214,7 +240,10 @@ pub(super) fn parse<R: BufRead>(name: &str, source: R, file_len: u64) -> Result<
     }
     // Name the face whose index is out of range (the mesh check would name the triangle).
     let n = positions.len();
-    if let Some(ti) = triangles.iter().position(|t| t.iter().any(|&v| v as usize >= n)) {
+    if let Some(ti) = triangles
+        .iter()
+        .position(|t| t.iter().any(|&v| v as usize >= n))
+    {
         return Err(InputError::file(
             name,
             format!(

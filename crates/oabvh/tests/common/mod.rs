@@ -31,7 +31,9 @@ pub fn shared_mesh(name: &str) -> Option<Mesh> {
 
 /// A tiny mesh kept in the repository.
 pub fn repo_mesh(name: &str) -> Mesh {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets").join(name);
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("assets")
+        .join(name);
     Mesh::load(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -56,22 +58,33 @@ pub fn brute_hits(mesh: &Mesh, rays: &[Ray]) -> Vec<Option<Hit>> {
 pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullKind)]) -> usize {
     let truth = brute_hits(mesh, rays);
     let hits = truth.iter().filter(|h| h.is_some()).count();
-    assert!(hits > rays.len() / 20, "{}: too few rays hit ({hits}) for a meaningful test", mesh.name);
-    assert!(hits < rays.len(), "{}: every ray hit: the misses go untested", mesh.name);
+    assert!(
+        hits > rays.len() / 20,
+        "{}: too few rays hit ({hits}) for a meaningful test",
+        mesh.name
+    );
+    assert!(
+        hits < rays.len(),
+        "{}: every ray hit: the misses go untested",
+        mesh.name
+    );
     for &(builder, hull) in configs {
         let opts = BuildOptions::new(builder, hull);
         if builder == Builder::Reference && mesh.len() > opts.reference_max_triangles {
             continue;
         }
         let bvh = build(mesh, &opts).unwrap();
-        bvh.validate(mesh).unwrap_or_else(|e| panic!("{} {builder}+{hull}: {e}", mesh.name));
+        bvh.validate(mesh)
+            .unwrap_or_else(|e| panic!("{} {builder}+{hull}: {e}", mesh.name));
         let bad: Vec<String> = rays
             .par_iter()
             .zip(&truth)
             .enumerate()
             .filter_map(|(i, (r, want))| {
                 let mut c = Counters::default();
-                let opts = TraceOptions { push_to_origin: i % 2 == 1 };
+                let opts = TraceOptions {
+                    push_to_origin: i % 2 == 1,
+                };
                 let got = bvh.intersect_with(r, opts, &mut c);
                 if got != *want {
                     return Some(format!("ray {i} {r:?}: bvh {got:?}, brute {want:?}"));
@@ -82,7 +95,10 @@ pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullK
                 }
                 if let (Some(a), Some(w)) = (any, want) {
                     if !(a.t >= w.t && a.t > r.tmin && a.t < r.tmax) {
-                        return Some(format!("ray {i}: any-hit {a:?} outside ({}, {}) or nearer than {w:?}", r.tmin, r.tmax));
+                        return Some(format!(
+                            "ray {i}: any-hit {a:?} outside ({}, {}) or nearer than {w:?}",
+                            r.tmin, r.tmax
+                        ));
                     }
                     // Nothing lies strictly before the closest hit.
                     let shadow = Ray { tmax: w.t, ..*r };
@@ -101,7 +117,11 @@ pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullK
             rays.len(),
             bad[0]
         );
-        eprintln!("{} {builder}+{hull}: {} rays ({hits} hits) agree with brute force", mesh.name, rays.len());
+        eprintln!(
+            "{} {builder}+{hull}: {} rays ({hits} hits) agree with brute force",
+            mesh.name,
+            rays.len()
+        );
     }
     hits
 }

@@ -1,0 +1,235 @@
+//! The `oabvh` binary against SPEC.md: outputs, exit codes and error messages.
+
+use oabvh::rays::random_rays;
+use oabvh::traverse::Counters;
+use oabvh::{brute_force_intersect, Mesh};
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn oabvh(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_oabvh"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn teapot() -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../oabvh/assets/teapot.obj")
+        .display()
+        .to_string()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("oabvh-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn build_json_has_the_spec_keys() {
+    for (hull, builder) in [("obb", "ploc"), ("aabb", "sah"), ("obb", "reference")] {
+        let out = oabvh(&[
+            "build",
+            &teapot(),
+            "--json",
+            "--hull",
+            hull,
+            "--builder",
+            builder,
+            "--threads",
+            "1",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        for key in [
+            "triangles",
+            "nodes",
+            "leaves",
+            "depth",
+            "build_ms",
+            "sah_cost",
+            "hull",
+            "builder",
+            "threads",
+        ] {
+            assert!(v.get(key).is_some(), "missing {key}: {v}");
+        }
+        assert_eq!(v["triangles"], 992);
+        assert_eq!(v["nodes"], 2 * 992 - 1);
+        assert_eq!(v["hull"], hull);
+        assert_eq!(v["builder"], builder);
+        assert_eq!(v["threads"], 1);
+        assert!(v["sah_cost"].as_f64().unwrap() > 1.0);
+    }
+}
+
+#[test]
+fn build_prints_a_summary() {
+    let out = oabvh(&["build", &teapot()]);
+    assert!(out.status.success());
+    let s = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        s.contains("triangles  992") && s.contains("ploc+obb") && s.contains("SAH cost"),
+        "{s}"
+    );
+}
+
+#[test]
+fn trace_matches_brute_force_and_reports_stats() {
+    let mesh = Mesh::load(teapot()).unwrap();
+    let rays = random_rays(&mesh, 3000, 9);
+    let mut text = String::from("# ox oy oz dx dy dz [tmin tmax]\n\n");
+    for (i, r) in rays.iter().enumerate() {
+        let o = r.origin;
+        let d = r.dir;
+        if i % 3 == 0 {
+            text += &format!(
+                "{} {} {} {} {} {} 0.5 {}\n",
+                o.x, o.y, o.z, d.x, d.y, d.z, 40.0
+            );
+        } else {
+            text += &format!("{} {} {} {} {} {}\n", o.x, o.y, o.z, d.x, d.y, d.z);
+        }
+    }
+    let ray_file = tmp("rays.txt");
+    std::fs::write(&ray_file, &text).unwrap();
+    let parsed = oabvh::rays::parse_rays("rays", &text).unwrap();
+    let tris = mesh.prepared_triangles();
+    for hull in ["obb", "aabb"] {
+        let out = oabvh(&[
+            "trace",
+            &teapot(),
+            "--rays",
+            ray_file.to_str().unwrap(),
+            "--hull",
+            hull,
+            "--stats",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let lines: Vec<String> = String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .map(String::from)
+            .collect();
+        assert_eq!(lines.len(), rays.len());
+        let mut hits = 0;
+        for (line, r) in lines.iter().zip(&parsed) {
+            let want = brute_force_intersect(&tris, r, &mut Counters::default());
+            let mut it = line.split(' ');
+            let prim: i64 = it.next().unwrap().parse().unwrap();
+            let t: f32 = it.next().unwrap().parse().unwrap();
+            match want {
+                Some(h) => {
+                    hits += 1;
+                    assert_eq!(prim, h.prim as i64, "{line}");
+                    assert_eq!(t, h.t, "{line}");
+                }
+                None => assert_eq!(line, "-1 inf"),
+            }
+        }
+        assert!(hits > 500 && hits < rays.len());
+        let stats: serde_json::Value =
+            serde_json::from_str(String::from_utf8(out.stderr).unwrap().trim()).unwrap();
+        for key in [
+            "rays",
+            "node_tests_per_ray",
+            "tri_tests_per_ray",
+            "build_ms",
+            "trace_ms",
+            "threads",
+        ] {
+            assert!(stats.get(key).is_some(), "missing {key}: {stats}");
+        }
+        assert_eq!(stats["rays"], rays.len());
+        assert!(
+            stats["tri_tests_per_ray"].as_f64().unwrap() < 100.0,
+            "{stats}"
+        );
+    }
+}
+
+#[test]
+fn saved_hierarchy_traces_the_same() {
+    let bvh_file = tmp("teapot.oabvh");
+    let out = oabvh(&["build", &teapot(), "-o", bvh_file.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ray_file = tmp("one_ray.txt");
+    std::fs::write(&ray_file, "0 20 0 0 -1 0\n0 0 30 0 0 -1\n").unwrap();
+    let a = oabvh(&["trace", &teapot(), "--rays", ray_file.to_str().unwrap()]);
+    let b = oabvh(&[
+        "trace",
+        &teapot(),
+        "--rays",
+        ray_file.to_str().unwrap(),
+        "--bvh",
+        bvh_file.to_str().unwrap(),
+    ]);
+    assert!(a.status.success() && b.status.success());
+    assert_eq!(a.stdout, b.stdout);
+    assert!(!String::from_utf8_lossy(&a.stdout).starts_with("-1"));
+}
+
+#[test]
+fn errors_name_the_file_and_line_and_exit_1() {
+    let ray_file = tmp("bad_rays.txt");
+    std::fs::write(&ray_file, "0 0 0 1 0 0\n\n0 0 0 1 x 0\n").unwrap();
+    let out = oabvh(&["trace", &teapot(), "--rays", ray_file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("bad_rays.txt:3:"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+
+    let bad_mesh = tmp("bad.obj");
+    std::fs::write(&bad_mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 5\n").unwrap();
+    let out = oabvh(&["build", bad_mesh.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.contains("bad.obj:4:") && err.contains("out of range"),
+        "{err}"
+    );
+
+    let out = oabvh(&["build", "/no/such/mesh.obj"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8(out.stderr)
+        .unwrap()
+        .contains("/no/such/mesh.obj"));
+}
+
+#[test]
+fn bad_usage_exits_2() {
+    assert_eq!(
+        oabvh(&["build", &teapot(), "--hull", "sphere"])
+            .status
+            .code(),
+        Some(2)
+    );
+    assert_eq!(oabvh(&["build"]).status.code(), Some(2));
+    assert_eq!(
+        oabvh(&["build", &teapot(), "--threads", "0"]).status.code(),
+        Some(2)
+    );
+    assert_eq!(oabvh(&["frobnicate"]).status.code(), Some(2));
+}
+
+#[test]
+fn no_arguments_uses_the_embedded_mesh() {
+    let out = oabvh(&[]);
+    assert!(out.status.success());
+    assert!(String::from_utf8(out.stdout)
+        .unwrap()
+        .contains("992 triangles"));
+}
