@@ -103,7 +103,7 @@ fn build_rec<F: Fitter>(
     if prims.len() == 1 {
         let p = prims[0] as usize;
         let done = ctx.done.fetch_add(1, Ordering::Relaxed) + 1;
-        if done % 65536 == 0 {
+        if done.is_multiple_of(65536) {
             ctx.opts.report(done as f32 / ctx.n as f32);
         }
         return (prims[0], ctx.f.leaf_shape(&ctx.tris[p]), ctx.leaf_hulls[p]);
