@@ -1,5 +1,6 @@
-//! Builds a mesh once with one builder and hull, for profiling:
-//! `cargo run --release --example build_one -- MESH BUILDER HULL`.
+//! Builds a mesh with one builder and hull, for profiling:
+//! `cargo run --release --example build_one -- MESH BUILDER HULL [RUNS]` (prints the
+//! fastest of RUNS builds, default 1).
 use oabvh::{build, BuildOptions, Mesh};
 use std::time::Instant;
 
@@ -7,11 +8,14 @@ fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
     let mesh = Mesh::load(&a[0]).unwrap_or_else(|e| panic!("{e}"));
     let opts = BuildOptions::new(a[1].parse().unwrap(), a[2].parse().unwrap());
-    let t = Instant::now();
-    let bvh = build(&mesh, &opts).unwrap();
-    println!(
-        "{:.1} ms, sah {:.2}",
-        t.elapsed().as_secs_f64() * 1e3,
-        bvh.sah_cost()
-    );
+    let runs: usize = a.get(3).map_or(1, |r| r.parse().unwrap());
+    let mut best = f64::INFINITY;
+    let mut sah = 0.0;
+    for _ in 0..runs {
+        let t = Instant::now();
+        let bvh = build(&mesh, &opts).unwrap();
+        best = best.min(t.elapsed().as_secs_f64() * 1e3);
+        sah = bvh.sah_cost();
+    }
+    println!("{} {}+{}: fastest of {runs}: {best:.1} ms, sah {sah:.2}", a[0], a[1], a[2]);
 }

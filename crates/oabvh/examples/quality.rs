@@ -33,15 +33,23 @@ fn main() {
         let dir = std::env::var("OABVH_MESHES").unwrap_or_else(|_| "../shared/meshes".into());
         let mut v: Vec<Mesh> = ["sponza.obj", "curtains.obj", "bunny.obj", "bunny-small.obj"]
             .iter()
-            .filter_map(|m| Mesh::load(format!("{dir}/{m}")).map_err(|e| eprintln!("skipped: {e}")).ok())
+            .filter_map(|m| {
+                Mesh::load(format!("{dir}/{m}"))
+                    .map_err(|e| eprintln!("skipped: {e}"))
+                    .ok()
+            })
             .collect();
         v.push(corrugated_roof(RoofParams::default()));
         v
     } else {
-        args.iter().map(|p| Mesh::load(p).unwrap_or_else(|e| panic!("{e}"))).collect()
+        args.iter()
+            .map(|p| Mesh::load(p).unwrap_or_else(|e| panic!("{e}")))
+            .collect()
     };
     println!("Rays: SPEC.md sets at {res}x{res}; tests per ray = node tests + triangle tests (node / triangle).\n");
-    println!("| mesh | triangles | builder+hull | build ms | SAH cost | primary | inside | diffuse |");
+    println!(
+        "| mesh | triangles | builder+hull | build ms | SAH cost | primary | inside | diffuse |"
+    );
     println!("|---|---:|---|---:|---:|---:|---:|---:|");
     for mesh in &meshes {
         let base = build(mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
@@ -49,7 +57,12 @@ fn main() {
             .iter()
             .map(|&s| (s, standard_rays(s, mesh, &base, res).expect("known set")))
             .collect();
-        let name = mesh.name.rsplit('/').next().unwrap_or(&mesh.name).to_string();
+        let name = mesh
+            .name
+            .rsplit('/')
+            .next()
+            .unwrap_or(&mesh.name)
+            .to_string();
         for (b, h) in CONFIGS {
             let opts = BuildOptions::new(b, h);
             if b == Builder::Reference && mesh.len() > opts.reference_max_triangles {

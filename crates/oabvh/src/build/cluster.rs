@@ -137,14 +137,20 @@ pub(crate) fn cluster<F: Fitter>(
         .map(|t| f.leaf_hull(t))
         .collect_into_vec(&mut hulls);
     let mut children: Vec<[u32; 2]> = Vec::with_capacity(n.saturating_sub(1));
+    // Two buffers each for ids and shapes, swapped every round: no allocation (and no
+    // page faults) inside the loop; `m` says how much of the current ones is in use.
     let mut ids = order;
     let mut shapes: Vec<F::Shape> = ids
         .par_iter()
         .map(|&i| f.leaf_shape(&tris[i as usize]))
         .collect();
-    while ids.len() > 1 {
-        let m = ids.len();
-        let nn = nearest(f, &shapes, search);
+    let mut next_ids = vec![0u32; n];
+    let mut next_shapes = vec![F::Shape::default(); n];
+    let mut new_children = vec![[0u32; 2]; n / 2];
+    let mut new_hulls = vec![F::Hull::default(); n / 2];
+    let mut m = n;
+    while m > 1 {
+        let nn = nearest(f, &shapes[..m], search);
         // Per chunk: clusters kept and merges made, so every chunk knows where it writes.
         let counts: Vec<(usize, usize)> = (0..m.div_ceil(CHUNK))
             .into_par_iter()
@@ -166,17 +172,13 @@ pub(crate) fn cluster<F: Fitter>(
             pair_base.push(acc);
             acc += c.1;
         }
-        let mut next_ids = vec![0u32; kept];
-        let mut next_shapes = vec![F::Shape::default(); kept];
-        let mut new_children = vec![[0u32; 2]; merges];
-        let mut new_hulls = vec![F::Hull::default(); merges];
         let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
         let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
-        split_lengths(&mut next_ids, &kept_lens)
+        split_lengths(&mut next_ids[..kept], &kept_lens)
             .into_par_iter()
-            .zip(split_lengths(&mut next_shapes, &kept_lens))
-            .zip(split_lengths(&mut new_children, &pair_lens))
-            .zip(split_lengths(&mut new_hulls, &pair_lens))
+            .zip(split_lengths(&mut next_shapes[..kept], &kept_lens))
+            .zip(split_lengths(&mut new_children[..merges], &pair_lens))
+            .zip(split_lengths(&mut new_hulls[..merges], &pair_lens))
             .enumerate()
             .for_each(|(c, (((out_ids, out_shapes), out_children), out_hulls))| {
                 let (mut k, mut p) = (0, 0);
@@ -204,16 +206,18 @@ pub(crate) fn cluster<F: Fitter>(
                     }
                 }
             });
-        children.extend_from_slice(&new_children);
-        hulls.extend_from_slice(&new_hulls);
-        ids = next_ids;
-        shapes = next_shapes;
-        opts.report(1.0 - (ids.len() - 1) as f32 / (n.max(2) - 1) as f32);
+        children.extend_from_slice(&new_children[..merges]);
+        hulls.extend_from_slice(&new_hulls[..merges]);
+        std::mem::swap(&mut ids, &mut next_ids);
+        std::mem::swap(&mut shapes, &mut next_shapes);
+        m = kept;
+        opts.report(1.0 - (m - 1) as f32 / (n.max(2) - 1) as f32);
     }
     BuildTree {
         n,
         children,
         hulls,
         root: ids[0],
+        children_first: true,
     }
 }

@@ -12,7 +12,7 @@
 
 use crate::geom::rotations::{fixed_frames, Frame, FIXED_ROTATIONS, IDENTITY};
 use crate::geom::{fmax, fmin, Aabb, Hull, Obb};
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 /// A child given to [`Fitter::parent_hull`]: its final hull and, for a leaf, its triangle.
 pub(crate) struct Child<'a, H> {
@@ -40,33 +40,56 @@ pub(crate) trait Fitter: Sync {
     ) -> Self::Hull;
 }
 
-/// Axis aligned boxes: the shape is the box.
+/// Axis aligned boxes. While clustering, a box is kept as two aligned SIMD vectors,
+/// which makes the merge cost a handful of vector instructions.
 pub(crate) struct AabbFitter;
 
+/// A box as two 16-byte aligned vectors.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct AabbShape {
+    min: Vec3A,
+    max: Vec3A,
+}
+
+impl Default for AabbShape {
+    fn default() -> Self {
+        Self {
+            min: Vec3A::INFINITY,
+            max: Vec3A::NEG_INFINITY,
+        }
+    }
+}
+
 impl Fitter for AabbFitter {
-    type Shape = Aabb;
+    type Shape = AabbShape;
     type Hull = Aabb;
-    fn leaf_shape(&self, tri: &[Vec3; 3]) -> Aabb {
-        Aabb::from_points(tri)
+    fn leaf_shape(&self, tri: &[Vec3; 3]) -> AabbShape {
+        let b = Aabb::from_points(tri);
+        AabbShape {
+            min: b.min.into(),
+            max: b.max.into(),
+        }
     }
     fn leaf_hull(&self, tri: &[Vec3; 3]) -> Aabb {
         Aabb::from_points(tri)
     }
     #[inline]
-    fn merge(&self, a: &Aabb, b: &Aabb) -> Aabb {
-        a.union(b)
+    fn merge(&self, a: &AabbShape, b: &AabbShape) -> AabbShape {
+        AabbShape {
+            min: a.min.min(b.min),
+            max: a.max.max(b.max),
+        }
     }
     #[inline]
-    fn merged_cost(&self, a: &Aabb, b: &Aabb) -> f32 {
-        let e = Vec3::new(
-            fmax(a.max.x, b.max.x) - fmin(a.min.x, b.min.x),
-            fmax(a.max.y, b.max.y) - fmin(a.min.y, b.min.y),
-            fmax(a.max.z, b.max.z) - fmin(a.min.z, b.min.z),
-        );
-        2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+    fn merged_cost(&self, a: &AabbShape, b: &AabbShape) -> f32 {
+        let e = a.max.max(b.max) - a.min.min(b.min);
+        2.0 * e.dot(Vec3A::new(e.y, e.z, e.x))
     }
-    fn parent_hull(&self, merged: &Aabb, _: Child<Aabb>, _: Child<Aabb>) -> Aabb {
-        *merged
+    fn parent_hull(&self, merged: &AabbShape, _: Child<Aabb>, _: Child<Aabb>) -> Aabb {
+        Aabb {
+            min: merged.min.into(),
+            max: merged.max.into(),
+        }
     }
 }
 
@@ -104,13 +127,26 @@ impl FrameExtents {
 /// Oriented boxes fitted over the fixed rotations and the children's frames.
 pub(crate) struct ObbFitter {
     frames: &'static [Frame; K],
+    /// `soa[a][c][k]`: component c of axis a of fixed frame k, so projecting a point on
+    /// axis a of all frames is one vectorisable loop over k.
+    soa: [[[f32; K]; 3]; 3],
     keep_aabb_ratio: f32,
 }
 
 impl ObbFitter {
     pub fn new(keep_aabb_ratio: f32) -> Self {
+        let frames = fixed_frames();
+        let mut soa = [[[0f32; K]; 3]; 3];
+        for (k, f) in frames.iter().enumerate() {
+            for a in 0..3 {
+                for c in 0..3 {
+                    soa[a][c][k] = f[a][c];
+                }
+            }
+        }
         Self {
-            frames: fixed_frames(),
+            frames,
+            soa,
             keep_aabb_ratio,
         }
     }
@@ -165,13 +201,14 @@ impl Fitter for ObbFitter {
 
     fn leaf_shape(&self, tri: &[Vec3; 3]) -> FrameExtents {
         let mut s = FrameExtents::default();
-        for (k, f) in self.frames.iter().enumerate() {
-            for p in tri {
-                for (a, axis) in f.iter().enumerate() {
-                    let d = axis.dot(*p);
-                    s.lo[a][k] = s.lo[a][k].min(d);
-                    s.hi[a][k] = s.hi[a][k].max(d);
-                }
+        for a in 0..3 {
+            let [fx, fy, fz] = &self.soa[a];
+            for k in 0..K {
+                let d0 = fx[k] * tri[0].x + fy[k] * tri[0].y + fz[k] * tri[0].z;
+                let d1 = fx[k] * tri[1].x + fy[k] * tri[1].y + fz[k] * tri[1].z;
+                let d2 = fx[k] * tri[2].x + fy[k] * tri[2].y + fz[k] * tri[2].z;
+                s.lo[a][k] = fmin(fmin(d0, d1), d2);
+                s.hi[a][k] = fmax(fmax(d0, d1), d2);
             }
         }
         s

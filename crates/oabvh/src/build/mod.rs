@@ -33,7 +33,6 @@ impl std::error::Error for BuildError {}
 fn run<F: Fitter>(
     f: &F,
     tris: &[[Vec3; 3]],
-    prepared: &[[Vec3; 3]],
     opts: &BuildOptions,
     wrap: fn(Vec<F::Hull>) -> Hulls,
 ) -> Bvh {
@@ -42,7 +41,7 @@ fn run<F: Fitter>(
         Builder::Reference => reference::build(f, tris, opts),
         Builder::Sah => sah::build(f, tris, opts),
     };
-    let bvh = tree.flatten(prepared, wrap);
+    let bvh = tree.flatten(tris, wrap);
     opts.report(1.0);
     bvh
 }
@@ -63,17 +62,16 @@ pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, BuildError> {
             mesh.len()
         )));
     }
-    let tris: Vec<[Vec3; 3]> = (0..mesh.len()).map(|i| mesh.triangle(i)).collect();
-    let prepared: Vec<[Vec3; 3]> = tris
-        .iter()
-        .map(|&t| crate::mesh::prepared_triangle(t))
+    use rayon::prelude::*;
+    let tris: Vec<[Vec3; 3]> = (0..mesh.len())
+        .into_par_iter()
+        .map(|i| mesh.triangle(i))
         .collect();
     Ok(match opts.hull {
-        HullKind::Aabb => run(&AabbFitter, &tris, &prepared, opts, Hulls::Aabb),
+        HullKind::Aabb => run(&AabbFitter, &tris, opts, Hulls::Aabb),
         HullKind::Obb => run(
             &ObbFitter::new(opts.obb_keep_aabb_ratio),
             &tris,
-            &prepared,
             opts,
             Hulls::Obb,
         ),

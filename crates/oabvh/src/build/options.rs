@@ -72,7 +72,7 @@ impl Default for BuildOptions {
         Self {
             builder: Builder::Ploc,
             hull: HullKind::Obb,
-            ploc_radius: 16,
+            ploc_radius: 8,
             obb_keep_aabb_ratio: 0.9,
             reference_max_triangles: 20_000,
             progress: None,

@@ -187,5 +187,6 @@ pub(crate) fn build<F: Fitter>(
         children: slots.into_iter().map(|s| s.0).collect(),
         hulls,
         root,
+        children_first: false,
     }
 }

@@ -2,6 +2,7 @@
 
 use crate::bvh::{Bvh, Hulls, Node};
 use crate::geom::{Aabb, Hull};
+use crate::mesh::prepared_triangle;
 use glam::Vec3;
 
 /// Leaves are the triangles (id = triangle number, `0..n`); inner node `n + i` has
@@ -11,42 +12,65 @@ pub(crate) struct BuildTree<H> {
     pub children: Vec<[u32; 2]>,
     pub hulls: Vec<H>,
     pub root: u32,
+    /// Whether every inner node's id is larger than its children's (true) or smaller
+    /// (false): the direction of one pass that visits children before parents.
+    pub children_first: bool,
+}
+
+/// Subtrees with more nodes than this are laid out in parallel.
+const PARALLEL_NODES: u32 = 16_384;
+
+/// Where one subtree goes: the slots of its descendants and of its triangles.
+struct Out<'a, H> {
+    nodes: &'a mut [Node],
+    hulls: &'a mut [H],
+    prims: &'a mut [u32],
+    tris: &'a mut [[Vec3; 3]],
+    /// Index of `nodes[0]` in the whole array.
+    base: u32,
+    /// Index of `prims[0]` in the whole array.
+    tri_base: u32,
 }
 
 impl<H: Hull> BuildTree<H> {
-    /// Lays the tree out depth first with siblings adjacent; triangles in leaf order.
-    pub fn flatten(&self, prepared: &[[Vec3; 3]], wrap: impl FnOnce(Vec<H>) -> Hulls) -> Bvh {
-        let total = 2 * self.n - 1;
-        let mut nodes = Vec::with_capacity(total);
-        let mut hulls = Vec::with_capacity(total);
-        let mut prim_ids = Vec::with_capacity(self.n);
-        let mut triangles = Vec::with_capacity(self.n);
-        nodes.push(Node::default());
-        hulls.push(H::default());
-        let mut stack = vec![(self.root, 0usize)];
-        while let Some((id, slot)) = stack.pop() {
-            hulls[slot] = self.hulls[id as usize];
-            if (id as usize) < self.n {
-                nodes[slot] = Node {
-                    first: prim_ids.len() as u32,
-                    count: 1,
-                };
-                prim_ids.push(id);
-                triangles.push(prepared[id as usize]);
-            } else {
-                let [l, r] = self.children[id as usize - self.n];
-                let j = nodes.len();
-                nodes[slot] = Node {
-                    first: j as u32,
-                    count: 0,
-                };
-                nodes.extend([Node::default(); 2]);
-                hulls.extend([H::default(); 2]);
-                // Right first on the stack, so the left subtree is laid out first.
-                stack.push((r, j + 1));
-                stack.push((l, j));
-            }
+    /// Node count of every subtree, by id.
+    fn sizes(&self) -> Vec<u32> {
+        let n = self.n;
+        let mut size = vec![1u32; n + self.children.len()];
+        let mut visit = |i: usize| {
+            let [l, r] = self.children[i];
+            size[n + i] = 1 + size[l as usize] + size[r as usize];
+        };
+        if self.children_first {
+            (0..self.children.len()).for_each(&mut visit);
+        } else {
+            (0..self.children.len()).rev().for_each(&mut visit);
         }
+        size
+    }
+
+    /// Lays the tree out depth first with siblings adjacent (a node's children are the
+    /// next free pair when it is visited, left subtree before right); triangles in leaf
+    /// order. Each subtree's descendants occupy one contiguous range, so disjoint subtrees
+    /// are written in parallel.
+    pub fn flatten(&self, tris: &[[Vec3; 3]], wrap: impl FnOnce(Vec<H>) -> Hulls) -> Bvh {
+        let total = 2 * self.n - 1;
+        let sizes = self.sizes();
+        let mut nodes = vec![Node::default(); total];
+        let mut hulls = vec![H::default(); total];
+        let mut prim_ids = vec![0u32; self.n];
+        let mut triangles = vec![[Vec3::ZERO; 3]; self.n];
+        let (root_node, desc_nodes) = nodes.split_first_mut().expect("at least one node");
+        let (root_hull, desc_hulls) = hulls.split_first_mut().expect("at least one hull");
+        let out = Out {
+            nodes: desc_nodes,
+            hulls: desc_hulls,
+            prims: &mut prim_ids,
+            tris: &mut triangles,
+            base: 1,
+            tri_base: 0,
+        };
+        self.fill(self.root, root_node, root_hull, out, &sizes, tris);
         let bounds = Aabb::from_points(triangles.iter().flatten());
         Bvh {
             nodes,
@@ -54,6 +78,104 @@ impl<H: Hull> BuildTree<H> {
             prim_ids,
             triangles,
             bounds,
+        }
+    }
+
+    fn fill(
+        &self,
+        id: u32,
+        node: &mut Node,
+        hull: &mut H,
+        out: Out<H>,
+        sizes: &[u32],
+        tris: &[[Vec3; 3]],
+    ) {
+        *hull = self.hulls[id as usize];
+        if (id as usize) < self.n {
+            *node = Node {
+                first: out.tri_base,
+                count: 1,
+            };
+            out.prims[0] = id;
+            out.tris[0] = prepared_triangle(tris[id as usize]);
+            return;
+        }
+        if sizes[id as usize] <= PARALLEL_NODES {
+            return self.fill_sequential(id, node, out, sizes, tris);
+        }
+        let [l, r] = self.children[id as usize - self.n];
+        *node = Node {
+            first: out.base,
+            count: 0,
+        };
+        let ls = sizes[l as usize];
+        let (pair_n, rest_n) = out.nodes.split_at_mut(2);
+        let (pair_h, rest_h) = out.hulls.split_at_mut(2);
+        let (ln, rn) = pair_n.split_at_mut(1);
+        let (lh, rh) = pair_h.split_at_mut(1);
+        let (l_nodes, r_nodes) = rest_n.split_at_mut(ls as usize - 1);
+        let (l_hulls, r_hulls) = rest_h.split_at_mut(ls as usize - 1);
+        let l_leaves = (ls + 1) / 2;
+        let (l_prims, r_prims) = out.prims.split_at_mut(l_leaves as usize);
+        let (l_tris, r_tris) = out.tris.split_at_mut(l_leaves as usize);
+        let left = Out {
+            nodes: l_nodes,
+            hulls: l_hulls,
+            prims: l_prims,
+            tris: l_tris,
+            base: out.base + 2,
+            tri_base: out.tri_base,
+        };
+        let right = Out {
+            nodes: r_nodes,
+            hulls: r_hulls,
+            prims: r_prims,
+            tris: r_tris,
+            base: out.base + 2 + ls - 1,
+            tri_base: out.tri_base + l_leaves,
+        };
+        rayon::join(
+            || self.fill(l, &mut ln[0], &mut lh[0], left, sizes, tris),
+            || self.fill(r, &mut rn[0], &mut rh[0], right, sizes, tris),
+        );
+    }
+
+    /// The same layout with an explicit stack, for a subtree whose root's hull is written.
+    fn fill_sequential(
+        &self,
+        id: u32,
+        node: &mut Node,
+        out: Out<H>,
+        sizes: &[u32],
+        tris: &[[Vec3; 3]],
+    ) {
+        // (id, slot relative to out.base, base of its descendants, its first triangle)
+        let mut stack: Vec<(u32, u32, u32, u32)> = Vec::new();
+        let mut visit =
+            |id: u32, base: u32, tri_base: u32, stack: &mut Vec<(u32, u32, u32, u32)>| -> Node {
+                if (id as usize) < self.n {
+                    let k = (tri_base - out.tri_base) as usize;
+                    out.prims[k] = id;
+                    out.tris[k] = prepared_triangle(tris[id as usize]);
+                    return Node {
+                        first: tri_base,
+                        count: 1,
+                    };
+                }
+                let [l, r] = self.children[id as usize - self.n];
+                let ls = sizes[l as usize];
+                stack.push((r, base + 1, base + 2 + ls - 1, tri_base + (ls + 1) / 2));
+                stack.push((l, base, base + 2, tri_base));
+                Node {
+                    first: base,
+                    count: 0,
+                }
+            };
+        *node = visit(id, out.base, out.tri_base, &mut stack);
+        while let Some((id, slot, base, tri_base)) = stack.pop() {
+            let s = (slot - out.base) as usize;
+            out.hulls[s] = self.hulls[id as usize];
+            out.nodes[s] = visit(id, base, tri_base, &mut stack);
         }
     }
 }
