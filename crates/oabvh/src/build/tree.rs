@@ -115,7 +115,7 @@ impl<H: Hull> BuildTree<H> {
         let (lh, rh) = pair_h.split_at_mut(1);
         let (l_nodes, r_nodes) = rest_n.split_at_mut(ls as usize - 1);
         let (l_hulls, r_hulls) = rest_h.split_at_mut(ls as usize - 1);
-        let l_leaves = (ls + 1) / 2;
+        let l_leaves = ls.div_ceil(2);
         let (l_prims, r_prims) = out.prims.split_at_mut(l_leaves as usize);
         let (l_tris, r_tris) = out.tris.split_at_mut(l_leaves as usize);
         let left = Out {
@@ -164,7 +164,7 @@ impl<H: Hull> BuildTree<H> {
                 }
                 let [l, r] = self.children[id as usize - self.n];
                 let ls = sizes[l as usize];
-                stack.push((r, base + 1, base + 2 + ls - 1, tri_base + (ls + 1) / 2));
+                stack.push((r, base + 1, base + 2 + ls - 1, tri_base + ls.div_ceil(2)));
                 stack.push((l, base, base + 2, tri_base));
                 Node {
                     first: base,
