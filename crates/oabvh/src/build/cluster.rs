@@ -34,16 +34,18 @@ fn key(cost: f32, j: usize) -> u64 {
 /// Clusters per parallel task.
 const CHUNK: usize = 2048;
 
-/// Nearest neighbour (by position) of every cluster.
-fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], search: Search) -> Vec<u32> {
-    let m = shapes.len();
+/// Nearest neighbour (by position) of every cluster; cluster `i` has shape
+/// `shapes[slot[i]]`.
+fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], slot: &[u32], search: Search) -> Vec<u32> {
+    let m = slot.len();
+    let shape = |i: usize| &shapes[slot[i] as usize];
     let mut nn = vec![0u32; m];
     match search {
         Search::All => nn.par_iter_mut().enumerate().for_each(|(i, out)| {
             let mut best = u64::MAX;
-            for (j, s) in shapes.iter().enumerate() {
+            for j in 0..m {
                 if j != i {
-                    best = best.min(key(f.merged_cost(&shapes[i], s), j));
+                    best = best.min(key(f.merged_cost(shape(i), shape(j)), j));
                 }
             }
             *out = best as u32;
@@ -60,11 +62,12 @@ fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], search: Search) -> Vec<u32> {
                 for i in lo..end {
                     let row = &mut cost[(i - lo) * r..(i - lo + 1) * r];
                     let top = (i + r).min(m - 1);
+                    let a = shape(i);
                     for (k, j) in (i + 1..=top).enumerate() {
-                        row[k] = f.merged_cost(&shapes[i], &shapes[j]);
+                        row[k] = f.merged_cost(a, shape(j));
                     }
                 }
-                for (o, slot) in out.iter_mut().enumerate() {
+                for (o, out_nn) in out.iter_mut().enumerate() {
                     let i = start + o;
                     let mut best = u64::MAX;
                     for k in 0..r.min(i) {
@@ -75,7 +78,7 @@ fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], search: Search) -> Vec<u32> {
                     for (k, &c) in row.iter().enumerate() {
                         best = best.min(key(c, i + k + 1));
                     }
-                    *slot = best as u32;
+                    *out_nn = best as u32;
                 }
             });
         }
@@ -124,6 +127,12 @@ fn split_lengths<'a, T>(mut v: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> 
 }
 
 /// Clusters the triangles, which start in the order `order`, into one tree.
+///
+/// Shapes are large (hundreds of bytes for oriented boxes), so they never move: each
+/// cluster owns a slot in one array (its first triangle's position), a merged cluster
+/// takes the slot of its lower partner, and only the small position → slot map is
+/// compacted each round. Slots stay in position order, so the search reads them in
+/// order too.
 pub(crate) fn cluster<F: Fitter>(
     f: &F,
     tris: &[[Vec3; 3]],
@@ -133,24 +142,19 @@ pub(crate) fn cluster<F: Fitter>(
 ) -> BuildTree<F::Hull> {
     let n = tris.len();
     let mut hulls: Vec<F::Hull> = Vec::with_capacity(2 * n - 1);
-    tris.par_iter()
-        .map(|t| f.leaf_hull(t))
-        .collect_into_vec(&mut hulls);
+    tris.par_iter().map(|t| f.leaf_hull(t)).collect_into_vec(&mut hulls);
     let mut children: Vec<[u32; 2]> = Vec::with_capacity(n.saturating_sub(1));
-    // Two buffers each for ids and shapes, swapped every round: no allocation (and no
-    // page faults) inside the loop; `m` says how much of the current ones is in use.
-    let mut ids = order;
-    let mut shapes: Vec<F::Shape> = ids
-        .par_iter()
-        .map(|&i| f.leaf_shape(&tris[i as usize]))
-        .collect();
-    let mut next_ids = vec![0u32; n];
-    let mut next_shapes = vec![F::Shape::default(); n];
+    let mut shapes: Vec<F::Shape> = order.par_iter().map(|&i| f.leaf_shape(&tris[i as usize])).collect();
+    // Node id of the cluster in each slot.
+    let mut slot_id = order;
+    let mut slot: Vec<u32> = (0..n as u32).collect();
+    let mut next_slot = vec![0u32; n];
+    let mut merged = vec![F::Shape::default(); n / 2];
     let mut new_children = vec![[0u32; 2]; n / 2];
     let mut new_hulls = vec![F::Hull::default(); n / 2];
-    let mut m = n;
-    while m > 1 {
-        let nn = nearest(f, &shapes[..m], search);
+    while slot.len() > 1 {
+        let m = slot.len();
+        let nn = nearest(f, &shapes, &slot, search);
         // Per chunk: clusters kept and merges made, so every chunk knows where it writes.
         let counts: Vec<(usize, usize)> = (0..m.div_ceil(CHUNK))
             .into_par_iter()
@@ -166,39 +170,32 @@ pub(crate) fn cluster<F: Fitter>(
         let merges: usize = counts.iter().map(|c| c.1).sum();
         debug_assert!(merges > 0, "the cheapest pair is always mutual");
         let first_new = (n + children.len()) as u32;
-        let mut pair_base = Vec::with_capacity(counts.len());
-        let mut acc = 0;
-        for c in &counts {
-            pair_base.push(acc);
-            acc += c.1;
-        }
         let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
         let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
-        split_lengths(&mut next_ids[..kept], &kept_lens)
+        // First the merged shapes and hulls (reading shapes), then their scatter into
+        // the slots (writing them).
+        split_lengths(&mut next_slot[..kept], &kept_lens)
             .into_par_iter()
-            .zip(split_lengths(&mut next_shapes[..kept], &kept_lens))
+            .zip(split_lengths(&mut merged[..merges], &pair_lens))
             .zip(split_lengths(&mut new_children[..merges], &pair_lens))
             .zip(split_lengths(&mut new_hulls[..merges], &pair_lens))
             .enumerate()
-            .for_each(|(c, (((out_ids, out_shapes), out_children), out_hulls))| {
+            .for_each(|(c, (((out_slot, out_shapes), out_children), out_hulls))| {
                 let (mut k, mut p) = (0, 0);
                 for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
                     match fate(&nn, i) {
                         Fate::Stays => {
-                            out_ids[k] = ids[i];
-                            out_shapes[k] = shapes[i];
+                            out_slot[k] = slot[i];
                             k += 1;
                         }
                         Fate::Merges(j) => {
-                            let s = f.merge(&shapes[i], &shapes[j]);
-                            out_hulls[p] = f.parent_hull(
-                                &s,
-                                child(&hulls, tris, ids[i]),
-                                child(&hulls, tris, ids[j]),
-                            );
-                            out_children[p] = [ids[i], ids[j]];
-                            out_ids[k] = first_new + (pair_base[c] + p) as u32;
-                            out_shapes[k] = s;
+                            let (si, sj) = (slot[i] as usize, slot[j] as usize);
+                            let s = f.merge(&shapes[si], &shapes[sj]);
+                            let (a, b) = (slot_id[si], slot_id[sj]);
+                            out_hulls[p] = f.parent_hull(&s, child(&hulls, tris, a), child(&hulls, tris, b));
+                            out_children[p] = [a, b];
+                            out_shapes[p] = s;
+                            out_slot[k] = slot[i];
                             k += 1;
                             p += 1;
                         }
@@ -206,18 +203,49 @@ pub(crate) fn cluster<F: Fitter>(
                     }
                 }
             });
+        // Slots of chunk c's merges lie in [slot of its first cluster, slot of the next
+        // chunk's first), so the slot arrays split into disjoint pieces per chunk.
+        let bounds: Vec<usize> = (1..counts.len()).map(|c| slot[c * CHUNK] as usize).collect();
+        let mut pieces = Vec::with_capacity(counts.len());
+        let (mut rest_s, mut rest_i, mut at) = (&mut shapes[..], &mut slot_id[..], 0usize);
+        for &b in &bounds {
+            let (a, r) = rest_s.split_at_mut(b - at);
+            let (ai, ri) = rest_i.split_at_mut(b - at);
+            pieces.push((a, ai, at));
+            (rest_s, rest_i, at) = (r, ri, b);
+        }
+        pieces.push((rest_s, rest_i, at));
+        let mut pair_base = 0;
+        let starts: Vec<usize> = pair_lens
+            .iter()
+            .map(|&l| {
+                pair_base += l;
+                pair_base - l
+            })
+            .collect();
+        pieces.into_par_iter().enumerate().for_each(|(c, (piece_s, piece_i, at))| {
+            let mut p = starts[c];
+            for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
+                if let Fate::Merges(_) = fate(&nn, i) {
+                    let s = slot[i] as usize - at;
+                    piece_s[s] = merged[p];
+                    piece_i[s] = first_new + p as u32;
+                    p += 1;
+                }
+            }
+        });
         children.extend_from_slice(&new_children[..merges]);
         hulls.extend_from_slice(&new_hulls[..merges]);
-        std::mem::swap(&mut ids, &mut next_ids);
-        std::mem::swap(&mut shapes, &mut next_shapes);
-        m = kept;
-        opts.report(1.0 - (m - 1) as f32 / (n.max(2) - 1) as f32);
+        std::mem::swap(&mut slot, &mut next_slot);
+        slot.truncate(kept);
+        next_slot.resize(kept.max(1), 0);
+        opts.report(1.0 - (kept - 1) as f32 / (n.max(2) - 1) as f32);
     }
     BuildTree {
         n,
         children,
         hulls,
-        root: ids[0],
+        root: slot_id[slot[0] as usize],
         children_first: true,
     }
 }
