@@ -17,5 +17,8 @@ fn main() {
         best = best.min(t.elapsed().as_secs_f64() * 1e3);
         sah = bvh.sah_cost();
     }
-    println!("{} {}+{}: fastest of {runs}: {best:.1} ms, sah {sah:.2}", a[0], a[1], a[2]);
+    println!(
+        "{} {}+{}: fastest of {runs}: {best:.1} ms, sah {sah:.2}",
+        a[0], a[1], a[2]
+    );
 }

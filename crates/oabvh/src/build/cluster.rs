@@ -13,6 +13,7 @@ use super::tree::BuildTree;
 use super::BuildOptions;
 use glam::Vec3;
 use rayon::prelude::*;
+use std::ops::Range;
 
 /// Where a cluster looks for its nearest neighbour.
 #[derive(Clone, Copy)]
@@ -33,6 +34,60 @@ fn key(cost: f32, j: usize) -> u64 {
 
 /// Clusters per parallel task.
 const CHUNK: usize = 2048;
+
+/// Fills `cost[(i − lo)·r + k]` = cost(i, i + k + 1) for i in `rows` (lo = rows.start).
+#[inline(always)]
+fn cost_rows_portable<F: Fitter>(
+    f: &F,
+    shapes: &[F::Shape],
+    slot: &[u32],
+    rows: Range<usize>,
+    r: usize,
+    cost: &mut [f32],
+) {
+    let m = slot.len();
+    let lo = rows.start;
+    for i in rows {
+        let row = &mut cost[(i - lo) * r..(i - lo + 1) * r];
+        let top = (i + r).min(m - 1);
+        let a = &shapes[slot[i] as usize];
+        for (k, j) in (i + 1..=top).enumerate() {
+            row[k] = f.merged_cost(a, &shapes[slot[j] as usize]);
+        }
+    }
+}
+
+/// The same loop compiled for AVX2 and FMA: the oriented box cost (16 frames) runs on
+/// 8 lanes instead of 4.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn cost_rows_avx2<F: Fitter>(
+    f: &F,
+    shapes: &[F::Shape],
+    slot: &[u32],
+    rows: Range<usize>,
+    r: usize,
+    cost: &mut [f32],
+) {
+    cost_rows_portable(f, shapes, slot, rows, r, cost)
+}
+
+/// The search's hot loop, with the widest instructions this CPU has.
+fn cost_rows<F: Fitter>(
+    f: &F,
+    shapes: &[F::Shape],
+    slot: &[u32],
+    rows: Range<usize>,
+    r: usize,
+    cost: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU was just checked to support the features the function uses.
+        return unsafe { cost_rows_avx2(f, shapes, slot, rows, r, cost) };
+    }
+    cost_rows_portable(f, shapes, slot, rows, r, cost)
+}
 
 /// Nearest neighbour (by position) of every cluster; cluster `i` has shape
 /// `shapes[slot[i]]`.
@@ -59,14 +114,7 @@ fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], slot: &[u32], search: Search) 
                 let lo = start.saturating_sub(r);
                 let end = start + out.len();
                 let mut cost = vec![f32::INFINITY; (end - lo) * r];
-                for i in lo..end {
-                    let row = &mut cost[(i - lo) * r..(i - lo + 1) * r];
-                    let top = (i + r).min(m - 1);
-                    let a = shape(i);
-                    for (k, j) in (i + 1..=top).enumerate() {
-                        row[k] = f.merged_cost(a, shape(j));
-                    }
-                }
+                cost_rows(f, shapes, slot, lo..end, r, &mut cost);
                 for (o, out_nn) in out.iter_mut().enumerate() {
                     let i = start + o;
                     let mut best = u64::MAX;
@@ -142,9 +190,14 @@ pub(crate) fn cluster<F: Fitter>(
 ) -> BuildTree<F::Hull> {
     let n = tris.len();
     let mut hulls: Vec<F::Hull> = Vec::with_capacity(2 * n - 1);
-    tris.par_iter().map(|t| f.leaf_hull(t)).collect_into_vec(&mut hulls);
+    tris.par_iter()
+        .map(|t| f.leaf_hull(t))
+        .collect_into_vec(&mut hulls);
     let mut children: Vec<[u32; 2]> = Vec::with_capacity(n.saturating_sub(1));
-    let mut shapes: Vec<F::Shape> = order.par_iter().map(|&i| f.leaf_shape(&tris[i as usize])).collect();
+    let mut shapes: Vec<F::Shape> = order
+        .par_iter()
+        .map(|&i| f.leaf_shape(&tris[i as usize]))
+        .collect();
     // Node id of the cluster in each slot.
     let mut slot_id = order;
     let mut slot: Vec<u32> = (0..n as u32).collect();
@@ -192,7 +245,8 @@ pub(crate) fn cluster<F: Fitter>(
                             let (si, sj) = (slot[i] as usize, slot[j] as usize);
                             let s = f.merge(&shapes[si], &shapes[sj]);
                             let (a, b) = (slot_id[si], slot_id[sj]);
-                            out_hulls[p] = f.parent_hull(&s, child(&hulls, tris, a), child(&hulls, tris, b));
+                            out_hulls[p] =
+                                f.parent_hull(&s, child(&hulls, tris, a), child(&hulls, tris, b));
                             out_children[p] = [a, b];
                             out_shapes[p] = s;
                             out_slot[k] = slot[i];
@@ -205,7 +259,9 @@ pub(crate) fn cluster<F: Fitter>(
             });
         // Slots of chunk c's merges lie in [slot of its first cluster, slot of the next
         // chunk's first), so the slot arrays split into disjoint pieces per chunk.
-        let bounds: Vec<usize> = (1..counts.len()).map(|c| slot[c * CHUNK] as usize).collect();
+        let bounds: Vec<usize> = (1..counts.len())
+            .map(|c| slot[c * CHUNK] as usize)
+            .collect();
         let mut pieces = Vec::with_capacity(counts.len());
         let (mut rest_s, mut rest_i, mut at) = (&mut shapes[..], &mut slot_id[..], 0usize);
         for &b in &bounds {
@@ -223,17 +279,20 @@ pub(crate) fn cluster<F: Fitter>(
                 pair_base - l
             })
             .collect();
-        pieces.into_par_iter().enumerate().for_each(|(c, (piece_s, piece_i, at))| {
-            let mut p = starts[c];
-            for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
-                if let Fate::Merges(_) = fate(&nn, i) {
-                    let s = slot[i] as usize - at;
-                    piece_s[s] = merged[p];
-                    piece_i[s] = first_new + p as u32;
-                    p += 1;
+        pieces
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, (piece_s, piece_i, at))| {
+                let mut p = starts[c];
+                for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
+                    if let Fate::Merges(_) = fate(&nn, i) {
+                        let s = slot[i] as usize - at;
+                        piece_s[s] = merged[p];
+                        piece_i[s] = first_new + p as u32;
+                        p += 1;
+                    }
                 }
-            }
-        });
+            });
         children.extend_from_slice(&new_children[..merges]);
         hulls.extend_from_slice(&new_hulls[..merges]);
         std::mem::swap(&mut slot, &mut next_slot);
