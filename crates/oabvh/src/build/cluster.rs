@@ -284,9 +284,10 @@ pub(crate) fn cluster<F: Fitter>(
             .enumerate()
             .for_each(|(c, (piece_s, piece_i, at))| {
                 let mut p = starts[c];
-                for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
+                let chunk = c * CHUNK..((c + 1) * CHUNK).min(m);
+                for (i, &si) in slot.iter().enumerate().take(chunk.end).skip(chunk.start) {
                     if let Fate::Merges(_) = fate(&nn, i) {
-                        let s = slot[i] as usize - at;
+                        let s = si as usize - at;
                         piece_s[s] = merged[p];
                         piece_i[s] = first_new + p as u32;
                         p += 1;

@@ -1,4 +1,4 @@
-use super::{fmax, fmin, gamma, PreparedRay};
+use super::{fmax, fmin, gamma, slab_order, PreparedRay};
 use glam::Vec3;
 
 /// An axis aligned box. `EMPTY` (min = +∞, max = −∞) is the identity of `union`.
@@ -95,13 +95,10 @@ impl Aabb {
         let inv = r.inv_dir;
         let t0 = (self.min - r.origin_lo) * inv;
         let t1 = (self.max - r.origin_hi) * inv;
-        // For 0·∞ = NaN (origin on a slab plane of a parallel ray) the compare-based min/max
-        // return the other operand, which keeps the test conservative.
-        let tn = Vec3::new(fmin(t0.x, t1.x), fmin(t0.y, t1.y), fmin(t0.z, t1.z));
-        let tf = Vec3::new(fmax(t0.x, t1.x), fmax(t0.y, t1.y), fmax(t0.z, t1.z));
-        let near = fmax(fmax(tn.x, tn.y), fmax(tn.z, r.ray.tmin));
-        let far = fmin(fmin(tf.x, tf.y), tf.z) * (1.0 + 2.0 * gamma(3));
-        let far = fmin(far, tmax);
+        let (tn, tf) = slab_order(t0, t1);
+        let near = fmax(tn.x, fmax(tn.y, fmax(tn.z, r.ray.tmin)));
+        let k = 1.0 + 2.0 * gamma(3);
+        let far = fmin(tf.x * k, fmin(tf.y * k, fmin(tf.z * k, tmax)));
         if near <= far {
             Some(near)
         } else {

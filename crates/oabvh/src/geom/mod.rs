@@ -20,6 +20,20 @@ pub(crate) const fn gamma(n: i32) -> f32 {
     (n as f32 * EPS) / (1.0 - n as f32 * EPS)
 }
 
+/// Per axis, the nearer and farther of two slab distances. Where one is NaN (a ray
+/// parallel to a slab with its origin exactly on the slab's plane: 0·∞), it stays in place
+/// and the other is kept too; the NaN then drops out of [`fmax`]/[`fmin`] accumulation
+/// (candidate first, accumulator second), so that slab constrains nothing: touching counts
+/// as inside, which keeps the test conservative.
+#[inline(always)]
+pub(crate) fn slab_order(t0: glam::Vec3, t1: glam::Vec3) -> (glam::Vec3, glam::Vec3) {
+    let pick = |a: f32, b: f32| if b < a { (b, a) } else { (a, b) };
+    let (x0, x1) = pick(t0.x, t1.x);
+    let (y0, y1) = pick(t0.y, t1.y);
+    let (z0, z1) = pick(t0.z, t1.z);
+    (glam::Vec3::new(x0, y0, z0), glam::Vec3::new(x1, y1, z1))
+}
+
 /// Max that compiles to one instruction (NaN handling of `f32::max` is not needed here,
 /// and the plain compare lets the compiler vectorise the hot loops).
 #[inline(always)]

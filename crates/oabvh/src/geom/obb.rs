@@ -1,4 +1,4 @@
-use super::{fmax, fmin, Aabb, PreparedRay, EPS};
+use super::{fmax, fmin, slab_order, Aabb, PreparedRay, EPS};
 use glam::{DVec3, Vec3};
 
 /// An oriented box: the points `p` with `|axes[i]·(p − center)| ≤ half[i]` for i = 0, 1, 2.
@@ -15,10 +15,11 @@ pub struct Obb {
     pub half: Vec3,
 }
 
-/// Relative padding added to fitted half extents. It covers the rounding of projecting
-/// points into the frame and of converting the frame's centre back to world space (a few
-/// ε of the magnitudes involved), so the stored box holds every point it was fitted to.
-const FIT_PAD: f32 = 64.0 * EPS;
+/// Relative padding added to fitted half extents. Projecting a point into the frame
+/// rounds by at most 3ε|p|₁, converting the frame's centre back to world space and the
+/// axes' deviation from orthonormality by about 6ε|mid|₁; 16ε of the magnitudes covers
+/// both twice over, so the stored box holds every point it was fitted to.
+const FIT_PAD: f32 = 16.0 * EPS;
 
 impl Default for Obb {
     fn default() -> Self {
@@ -140,10 +141,9 @@ impl Obb {
         let inv = Vec3::ONE / dl;
         let t0 = (-h - o) * inv;
         let t1 = (h - o) * inv;
-        let tn = Vec3::new(fmin(t0.x, t1.x), fmin(t0.y, t1.y), fmin(t0.z, t1.z));
-        let tf = Vec3::new(fmax(t0.x, t1.x), fmax(t0.y, t1.y), fmax(t0.z, t1.z));
-        let near = fmax(fmax(tn.x, tn.y), fmax(tn.z, r.ray.tmin));
-        let far = fmin(fmin(fmin(tf.x, tf.y), tf.z), tmax);
+        let (tn, tf) = slab_order(t0, t1);
+        let near = fmax(tn.x, fmax(tn.y, fmax(tn.z, r.ray.tmin)));
+        let far = fmin(tf.x, fmin(tf.y, fmin(tf.z, tmax)));
         if near <= far {
             Some(near)
         } else {
