@@ -58,7 +58,7 @@ fn obb_matches_its_rotated_aabb() {
     // inverse-rotated ray tested against the AABB, on many random rays.
     let mut rng = Rng::new(1);
     for _ in 0..50 {
-        let q = Quat::from_axis_angle(rng.unit_vector(), rng.range(0.0, 6.28));
+        let q = Quat::from_axis_angle(rng.unit_vector(), rng.range(0.0, std::f32::consts::TAU));
         let half = Vec3::new(
             rng.range(0.01, 2.0),
             rng.range(0.01, 2.0),
@@ -117,7 +117,7 @@ fn obb_matches_its_rotated_aabb() {
 fn obb_fit_contains_its_points_and_is_tight() {
     let mut rng = Rng::new(2);
     for _ in 0..200 {
-        let q = Quat::from_axis_angle(rng.unit_vector(), rng.range(0.0, 6.28));
+        let q = Quat::from_axis_angle(rng.unit_vector(), rng.range(0.0, std::f32::consts::TAU));
         let axes = [q * Vec3::X, q * Vec3::Y, q * Vec3::Z];
         let offset = Vec3::splat(rng.range(-1000.0, 1000.0));
         let pts: Vec<Vec3> = (0..20)
@@ -126,8 +126,8 @@ fn obb_fit_contains_its_points_and_is_tight() {
         let obb = Obb::fit(axes, &pts);
         assert!(pts.iter().all(|&p| obb.contains_point(p)));
         // Tight up to the rounding padding: a few ε of the coordinates' magnitude.
-        for i in 0..3 {
-            let a = axes[i].as_dvec3();
+        for (i, axis) in axes.iter().enumerate() {
+            let a = axis.as_dvec3();
             let d: Vec<f64> = pts.iter().map(|p| a.dot(p.as_dvec3())).collect();
             let exact = (d.iter().cloned().fold(f64::MIN, f64::max)
                 - d.iter().cloned().fold(f64::MAX, f64::min))
