@@ -261,3 +261,37 @@ fn obb_nodes_are_never_worse_than_aabbs_and_orient_on_slanted_geometry() {
         }
     }
 }
+
+#[test]
+fn obb_union_holds_both_boxes() {
+    let mut rng = Rng::new(4);
+    for _ in 0..100 {
+        let make = |rng: &mut Rng| {
+            let q = Quat::from_axis_angle(rng.unit_vector(), rng.range(0.0, std::f32::consts::TAU));
+            let pts: Vec<Vec3> = (0..8)
+                .map(|_| {
+                    rng.unit_vector() * rng.range(0.0, 3.0) + Vec3::splat(rng.range(-2.0, 2.0))
+                })
+                .collect();
+            (Obb::fit([q * Vec3::X, q * Vec3::Y, q * Vec3::Z], &pts), pts)
+        };
+        let (a, pa) = make(&mut rng);
+        let (b, pb) = make(&mut rng);
+        for frame in [a.axes, b.axes, [Vec3::X, Vec3::Y, Vec3::Z]] {
+            let u = Obb::union_in(frame, &[a, b]);
+            assert!(a
+                .corners()
+                .iter()
+                .chain(&b.corners())
+                .all(|&c| u.contains_point(c) || {
+                    // Corners lie on the boundary; allow the rounding padding.
+                    let d = c.as_dvec3() - u.center.as_dvec3();
+                    (0..3).all(|i| {
+                        u.axes[i].as_dvec3().dot(d).abs() <= u.half[i] as f64 * (1.0 + 1e-5)
+                    })
+                }));
+            assert!(pa.iter().chain(&pb).all(|&p| u.contains_point(p)));
+        }
+        assert_eq!(a.support(Vec3::X), a.interval(Vec3::X).1);
+    }
+}

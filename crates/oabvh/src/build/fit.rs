@@ -163,14 +163,10 @@ impl ObbFitter {
                 }
             }
             None => {
-                for i in 0..3 {
-                    let a = frame[i];
-                    let mid = a.dot(c.hull.center);
-                    let r = c.hull.half.x * a.dot(c.hull.axes[0]).abs()
-                        + c.hull.half.y * a.dot(c.hull.axes[1]).abs()
-                        + c.hull.half.z * a.dot(c.hull.axes[2]).abs();
-                    lo[i] = lo[i].min(mid - r);
-                    hi[i] = hi[i].max(mid + r);
+                for (i, &a) in frame.iter().enumerate() {
+                    let (l, h) = c.hull.interval(a);
+                    lo[i] = lo[i].min(l);
+                    hi[i] = hi[i].max(h);
                 }
             }
         }

@@ -71,13 +71,35 @@ impl Obb {
         8.0 * (h.x * h.y + h.y * h.z + h.z * h.x)
     }
 
+    /// The interval of `dir·p` over the box's points.
+    #[inline]
+    pub fn interval(&self, dir: Vec3) -> (f32, f32) {
+        let mid = dir.dot(self.center);
+        let r = self.half.x * dir.dot(self.axes[0]).abs()
+            + self.half.y * dir.dot(self.axes[1]).abs()
+            + self.half.z * dir.dot(self.axes[2]).abs();
+        (mid - r, mid + r)
+    }
+
     /// Support of the box along `dir`: the largest `dir·p` over its points.
     #[inline]
     pub fn support(&self, dir: Vec3) -> f32 {
-        dir.dot(self.center)
-            + self.half.x * dir.dot(self.axes[0]).abs()
-            + self.half.y * dir.dot(self.axes[1]).abs()
-            + self.half.z * dir.dot(self.axes[2]).abs()
+        self.interval(dir).1
+    }
+
+    /// The smallest box in frame `axes` that holds all of `boxes` (a union of oriented
+    /// boxes needs a frame: theirs, a fixed one, or any other).
+    pub fn union_in(axes: [Vec3; 3], boxes: &[Obb]) -> Self {
+        let mut lo = Vec3::INFINITY;
+        let mut hi = Vec3::NEG_INFINITY;
+        for b in boxes {
+            for i in 0..3 {
+                let (l, h) = b.interval(axes[i]);
+                lo[i] = lo[i].min(l);
+                hi[i] = hi[i].max(h);
+            }
+        }
+        Self::from_frame_bounds(axes, lo, hi)
     }
 
     /// The eight corners.
