@@ -32,6 +32,20 @@ fn key(cost: f32, j: usize) -> u64 {
     ((cost.to_bits() as u64) << 32) | j as u64
 }
 
+/// Replaces the lowest 8 mantissa bits of a merge cost by a hash of the pair's
+/// positions (a relative change below 2⁻¹⁵). The result is still symmetric, so the
+/// cheapest pair stays mutual, but equal costs no longer all resolve towards the lowest
+/// position: on regular or coincident geometry, where many merges cost the same, that
+/// rule would let one cluster absorb its neighbours one per round — a chain n deep,
+/// built in n rounds. Hashed ties pair clusters up at random, deterministically.
+#[inline(always)]
+fn tie_broken(cost: f32, lo: usize, hi: usize) -> f32 {
+    let h = ((lo as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (hi as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F))
+        >> 56;
+    f32::from_bits((cost.to_bits() & !0xFF) | h as u32)
+}
+
 /// Clusters per parallel task.
 const CHUNK: usize = 2048;
 
@@ -52,7 +66,7 @@ fn cost_rows_portable<F: Fitter>(
         let top = (i + r).min(m - 1);
         let a = &shapes[slot[i] as usize];
         for (k, j) in (i + 1..=top).enumerate() {
-            row[k] = f.merged_cost(a, &shapes[slot[j] as usize]);
+            row[k] = tie_broken(f.merged_cost(a, &shapes[slot[j] as usize]), i, j);
         }
     }
 }
@@ -100,7 +114,8 @@ fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], slot: &[u32], search: Search) 
             let mut best = u64::MAX;
             for j in 0..m {
                 if j != i {
-                    best = best.min(key(f.merged_cost(shape(i), shape(j)), j));
+                    let c = f.merged_cost(shape(i), shape(j));
+                    best = best.min(key(tie_broken(c, i.min(j), i.max(j)), j));
                 }
             }
             *out = best as u32;
