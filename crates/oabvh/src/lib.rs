@@ -15,6 +15,8 @@
 //! assert!(hit.is_some());
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod brute;
 pub mod build;
 pub mod bvh;

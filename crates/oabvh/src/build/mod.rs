@@ -1,4 +1,4 @@
-//! Builders. All produce the same flat [`Bvh`](crate::Bvh): one triangle per leaf, nodes
+//! Builders. All produce the same flat [`Bvh`]: one triangle per leaf, nodes
 //! depth first, hulls of the requested kind.
 
 mod cluster;
