@@ -4,6 +4,7 @@ use crate::bvh::{Bvh, Hulls, Node};
 use crate::geom::{Aabb, Hull};
 use crate::mesh::prepared_triangle;
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// Leaves are the triangles (id = triangle number, `0..n`); inner node `n + i` has
 /// children `children[i]`. Every builder fills `hulls` for all `2n − 1` ids.
@@ -15,6 +16,15 @@ pub(crate) struct BuildTree<H> {
     /// Whether every inner node's id is larger than its children's (true) or smaller
     /// (false): the direction of one pass that visits children before parents.
     pub children_first: bool,
+}
+
+fn par_filled<T: Copy + Send + Sync>(len: usize, value: T) -> Vec<T> {
+    let mut v = Vec::with_capacity(len);
+    (0..len)
+        .into_par_iter()
+        .map(|_| value)
+        .collect_into_vec(&mut v);
+    v
 }
 
 /// Subtrees with more nodes than this are laid out in parallel.
@@ -56,10 +66,12 @@ impl<H: Hull> BuildTree<H> {
     pub fn flatten(&self, tris: &[[Vec3; 3]], wrap: impl FnOnce(Vec<H>) -> Hulls) -> Bvh {
         let total = 2 * self.n - 1;
         let sizes = self.sizes();
-        let mut nodes = vec![Node::default(); total];
-        let mut hulls = vec![H::default(); total];
-        let mut prim_ids = vec![0u32; self.n];
-        let mut triangles = vec![[Vec3::ZERO; 3]; self.n];
+        // Filled in parallel: the first touch of fresh pages (page faults) is most of the
+        // cost of these large buffers.
+        let mut nodes = par_filled(total, Node::default());
+        let mut hulls = par_filled(total, H::default());
+        let mut prim_ids = par_filled(self.n, 0u32);
+        let mut triangles = par_filled(self.n, [Vec3::ZERO; 3]);
         let (root_node, desc_nodes) = nodes.split_first_mut().expect("at least one node");
         let (root_hull, desc_hulls) = hulls.split_first_mut().expect("at least one hull");
         let out = Out {
@@ -71,7 +83,10 @@ impl<H: Hull> BuildTree<H> {
             tri_base: 0,
         };
         self.fill(self.root, root_node, root_hull, out, &sizes, tris);
-        let bounds = Aabb::from_points(triangles.iter().flatten());
+        let bounds = triangles
+            .par_iter()
+            .fold(|| Aabb::EMPTY, |b, t| b.union(&Aabb::from_points(t)))
+            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
         Bvh {
             nodes,
             hulls: wrap(hulls),
