@@ -201,6 +201,16 @@ fn traverse<H: Hull, const ANY: bool>(
 }
 
 impl Bvh {
+    fn view<'a, H>(&'a self, hulls: &'a [H]) -> View<'a, H> {
+        View {
+            nodes: &self.nodes,
+            hulls,
+            tris: &self.triangles,
+            prims: &self.prim_ids,
+            bounds: &self.bounds,
+        }
+    }
+
     fn dispatch<const ANY: bool>(
         &self,
         ray: &Ray,
@@ -208,30 +218,8 @@ impl Bvh {
         c: &mut Counters,
     ) -> Option<Hit> {
         match &self.hulls {
-            Hulls::Aabb(h) => traverse::<_, ANY>(
-                &View {
-                    nodes: &self.nodes,
-                    hulls: h,
-                    tris: &self.triangles,
-                    prims: &self.prim_ids,
-                    bounds: &self.bounds,
-                },
-                ray,
-                opts,
-                c,
-            ),
-            Hulls::Obb(h) => traverse::<_, ANY>(
-                &View {
-                    nodes: &self.nodes,
-                    hulls: h,
-                    tris: &self.triangles,
-                    prims: &self.prim_ids,
-                    bounds: &self.bounds,
-                },
-                ray,
-                opts,
-                c,
-            ),
+            Hulls::Aabb(h) => traverse::<_, ANY>(&self.view(h), ray, opts, c),
+            Hulls::Obb(h) => traverse::<_, ANY>(&self.view(h), ray, opts, c),
         }
     }
 
