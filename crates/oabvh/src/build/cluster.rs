@@ -49,24 +49,42 @@ fn tie_broken(cost: f32, lo: usize, hi: usize) -> f32 {
 /// Clusters per parallel task.
 const CHUNK: usize = 2048;
 
-/// Fills `cost[(i − lo)·r + k]` = cost(i, i + k + 1) for i in `rows` (lo = rows.start).
+/// Where the search finds cluster `i`'s shape: through the slot map, or in a local copy
+/// of a chunk's shapes (which keeps small shapes contiguous in cache).
+#[derive(Clone, Copy)]
+enum Shapes<'a, S> {
+    Slots(&'a [S], &'a [u32]),
+    Local(&'a [S], usize),
+}
+
+impl<S> Shapes<'_, S> {
+    #[inline(always)]
+    fn get(&self, i: usize) -> &S {
+        match *self {
+            Shapes::Slots(s, slot) => &s[slot[i] as usize],
+            Shapes::Local(s, base) => &s[i - base],
+        }
+    }
+}
+
+/// Fills `cost[(i − lo)·r + k]` = cost(i, i + k + 1) for i in `rows` (lo = rows.start),
+/// m clusters in all.
 #[inline(always)]
 fn cost_rows_portable<F: Fitter>(
     f: &F,
-    shapes: &[F::Shape],
-    slot: &[u32],
+    shapes: Shapes<F::Shape>,
+    m: usize,
     rows: Range<usize>,
     r: usize,
     cost: &mut [f32],
 ) {
-    let m = slot.len();
     let lo = rows.start;
     for i in rows {
         let row = &mut cost[(i - lo) * r..(i - lo + 1) * r];
         let top = (i + r).min(m - 1);
-        let a = &shapes[slot[i] as usize];
+        let a = shapes.get(i);
         for (k, j) in (i + 1..=top).enumerate() {
-            row[k] = tie_broken(f.merged_cost(a, &shapes[slot[j] as usize]), i, j);
+            row[k] = tie_broken(f.merged_cost(a, shapes.get(j)), i, j);
         }
     }
 }
@@ -77,20 +95,20 @@ fn cost_rows_portable<F: Fitter>(
 #[target_feature(enable = "avx2,fma")]
 fn cost_rows_avx2<F: Fitter>(
     f: &F,
-    shapes: &[F::Shape],
-    slot: &[u32],
+    shapes: Shapes<F::Shape>,
+    m: usize,
     rows: Range<usize>,
     r: usize,
     cost: &mut [f32],
 ) {
-    cost_rows_portable(f, shapes, slot, rows, r, cost)
+    cost_rows_portable(f, shapes, m, rows, r, cost)
 }
 
 /// The search's hot loop, with the widest instructions this CPU has.
 fn cost_rows<F: Fitter>(
     f: &F,
-    shapes: &[F::Shape],
-    slot: &[u32],
+    shapes: Shapes<F::Shape>,
+    m: usize,
     rows: Range<usize>,
     r: usize,
     cost: &mut [f32],
@@ -98,9 +116,9 @@ fn cost_rows<F: Fitter>(
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
         // SAFETY: the CPU was just checked to support the features the function uses.
-        return unsafe { cost_rows_avx2(f, shapes, slot, rows, r, cost) };
+        return unsafe { cost_rows_avx2(f, shapes, m, rows, r, cost) };
     }
-    cost_rows_portable(f, shapes, slot, rows, r, cost)
+    cost_rows_portable(f, shapes, m, rows, r, cost)
 }
 
 /// Nearest neighbour (by position) of every cluster; cluster `i` has shape
@@ -129,7 +147,17 @@ fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], slot: &[u32], search: Search) 
                 let lo = start.saturating_sub(r);
                 let end = start + out.len();
                 let mut cost = vec![f32::INFINITY; (end - lo) * r];
-                cost_rows(f, shapes, slot, lo..end, r, &mut cost);
+                // Small shapes (AABBs) are gathered once per chunk, so the r reads of
+                // each as a neighbour hit one contiguous buffer; large ones (OBB frame
+                // extents, six cache lines each) are read in place.
+                if std::mem::size_of::<F::Shape>() <= 64 {
+                    let hi = (end + r).min(m);
+                    let local: Vec<F::Shape> =
+                        slot[lo..hi].iter().map(|&s| shapes[s as usize]).collect();
+                    cost_rows(f, Shapes::Local(&local, lo), m, lo..end, r, &mut cost);
+                } else {
+                    cost_rows(f, Shapes::Slots(shapes, slot), m, lo..end, r, &mut cost);
+                }
                 for (o, out_nn) in out.iter_mut().enumerate() {
                     let i = start + o;
                     let mut best = u64::MAX;
