@@ -3,6 +3,8 @@
 //!
 //! `cargo run --release -p oabvh --example quality -- [RES] [MESH…]` (default 256 and
 //! sponza, curtains, bunny from ../shared/meshes plus the generated corrugated roof).
+//! With `OABVH_PUSH_TO_ORIGIN=1` the traversal starts with the push-to-origin phase and
+//! its point-in-hull tests are added to the node tests.
 
 use oabvh::mesh::{corrugated_roof, RoofParams};
 use oabvh::rays::{standard_rays, RAY_SETS};
@@ -71,22 +73,26 @@ fn main() {
             let t = Instant::now();
             let bvh = build(mesh, &opts).unwrap();
             let ms = t.elapsed().as_secs_f64() * 1e3;
+            let topts = TraceOptions {
+                push_to_origin: std::env::var("OABVH_PUSH_TO_ORIGIN").as_deref() == Ok("1"),
+            };
             let mut cells = Vec::new();
             for (_, rays) in &sets {
                 let c = rays
                     .par_iter()
                     .fold(Counters::default, |mut c, r| {
-                        bvh.intersect_with(r, TraceOptions::default(), &mut c);
+                        bvh.intersect_with(r, topts, &mut c);
                         c
                     })
                     .reduce(Counters::default, |mut a, b| {
                         a.add(&b);
                         a
                     });
+                let node = (c.node_tests + c.origin_tests) as f64 / c.rays.max(1) as f64;
                 cells.push(format!(
                     "{:.1} ({:.1} / {:.1})",
-                    c.node_tests_per_ray() + c.tri_tests_per_ray(),
-                    c.node_tests_per_ray(),
+                    node + c.tri_tests_per_ray(),
+                    node,
                     c.tri_tests_per_ray()
                 ));
             }
