@@ -31,8 +31,23 @@ pub(crate) fn code(p: Vec3, bounds: &Aabb) -> u64 {
 }
 
 /// Indices of `points` sorted by Morton code, ties by index: deterministic.
+///
+/// Up to 2²² points the code is cut to its top 42 bits (14 per axis, a 16384³ grid) and
+/// packed with the index into one u64, which sorts about twice as fast as pairs.
 pub(crate) fn sorted_order(points: &[Vec3]) -> Vec<u32> {
     let bounds = Aabb::from_points(points);
+    if points.len() <= 1 << 22 {
+        let mut keys: Vec<u64> = points
+            .par_iter()
+            .enumerate()
+            .map(|(i, &p)| (code(p, &bounds) >> 21) << 22 | i as u64)
+            .collect();
+        keys.par_sort_unstable();
+        return keys
+            .into_iter()
+            .map(|k| (k & ((1 << 22) - 1)) as u32)
+            .collect();
+    }
     let mut keyed: Vec<(u64, u32)> = points
         .par_iter()
         .enumerate()
@@ -56,5 +71,21 @@ mod tests {
         assert_eq!(code(Vec3::new(1.0, 0.0, 0.0), &b), spread21(0x1f_ffff));
         assert_eq!(code(Vec3::ONE, &b), (1u64 << 63) - 1);
         assert!(code(Vec3::new(0.0, 0.0, 0.6), &b) > code(Vec3::new(0.4, 0.4, 0.4), &b));
+    }
+
+    #[test]
+    fn order_is_a_permutation_sorted_by_code() {
+        let mut rng = crate::rng::Rng::new(3);
+        let pts: Vec<Vec3> = (0..10_000)
+            .map(|_| Vec3::new(rng.f32(), rng.f32(), rng.f32()))
+            .collect();
+        let order = sorted_order(&pts);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        assert!(seen.iter().enumerate().all(|(i, &v)| v as usize == i));
+        let b = Aabb::from_points(&pts);
+        assert!(order
+            .windows(2)
+            .all(|w| code(pts[w[0] as usize], &b) >> 21 <= code(pts[w[1] as usize], &b) >> 21));
     }
 }
