@@ -67,25 +67,30 @@ impl<S> Shapes<'_, S> {
     }
 }
 
-/// Fills `cost[(i − lo)·r + k]` = cost(i, i + k + 1) for i in `rows` (lo = rows.start),
-/// m clusters in all.
+/// For i in `rows` (lo = rows.start) and each of its r right neighbours j (of m
+/// clusters in all), computes cost(i, j) once and offers it to both: `best[i − lo]` and
+/// `best[j − lo]` keep the least [`key`] seen.
 #[inline(always)]
-fn cost_rows_portable<F: Fitter>(
+fn best_pairs_portable<F: Fitter>(
     f: &F,
     shapes: Shapes<F::Shape>,
     m: usize,
     rows: Range<usize>,
     r: usize,
-    cost: &mut [f32],
+    best: &mut [u64],
 ) {
     let lo = rows.start;
     for i in rows {
-        let row = &mut cost[(i - lo) * r..(i - lo + 1) * r];
         let top = (i + r).min(m - 1);
         let a = shapes.get(i);
-        for (k, j) in (i + 1..=top).enumerate() {
-            row[k] = tie_broken(f.merged_cost(a, shapes.get(j)), i, j);
+        let mut bi = best[i - lo];
+        for j in i + 1..=top {
+            let c = tie_broken(f.merged_cost(a, shapes.get(j)), i, j);
+            bi = bi.min(key(c, j));
+            let bj = &mut best[j - lo];
+            *bj = (*bj).min(key(c, i));
         }
+        best[i - lo] = bi;
     }
 }
 
@@ -93,32 +98,32 @@ fn cost_rows_portable<F: Fitter>(
 /// 8 lanes instead of 4.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn cost_rows_avx2<F: Fitter>(
+fn best_pairs_avx2<F: Fitter>(
     f: &F,
     shapes: Shapes<F::Shape>,
     m: usize,
     rows: Range<usize>,
     r: usize,
-    cost: &mut [f32],
+    best: &mut [u64],
 ) {
-    cost_rows_portable(f, shapes, m, rows, r, cost)
+    best_pairs_portable(f, shapes, m, rows, r, best)
 }
 
 /// The search's hot loop, with the widest instructions this CPU has.
-fn cost_rows<F: Fitter>(
+fn best_pairs<F: Fitter>(
     f: &F,
     shapes: Shapes<F::Shape>,
     m: usize,
     rows: Range<usize>,
     r: usize,
-    cost: &mut [f32],
+    best: &mut [u64],
 ) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
         // SAFETY: the CPU was just checked to support the features the function uses.
-        return unsafe { cost_rows_avx2(f, shapes, m, rows, r, cost) };
+        return unsafe { best_pairs_avx2(f, shapes, m, rows, r, best) };
     }
-    cost_rows_portable(f, shapes, m, rows, r, cost)
+    best_pairs_portable(f, shapes, m, rows, r, best)
 }
 
 /// Nearest neighbour (by position) of every cluster; cluster `i` has shape
@@ -141,35 +146,26 @@ fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], slot: &[u32], search: Search) 
         Search::Window(r) => {
             let r = r.clamp(1, m - 1);
             nn.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
-                // Costs of each cluster from `lo` on to its r right neighbours, computed
-                // once and read by both partners: cost(i, i+k+1) at row i − lo, column k.
+                // Pairs are scored from r clusters before the chunk on, so every cluster
+                // of the chunk has met all its neighbours on both sides; each pair's cost
+                // is computed once.
                 let start = c * CHUNK;
                 let lo = start.saturating_sub(r);
                 let end = start + out.len();
-                let mut cost = vec![f32::INFINITY; (end - lo) * r];
+                let hi = (end + r).min(m);
+                let mut best = vec![u64::MAX; hi - lo];
                 // Small shapes (AABBs) are gathered once per chunk, so the r reads of
                 // each as a neighbour hit one contiguous buffer; large ones (OBB frame
                 // extents, six cache lines each) are read in place.
                 if std::mem::size_of::<F::Shape>() <= 64 {
-                    let hi = (end + r).min(m);
                     let local: Vec<F::Shape> =
                         slot[lo..hi].iter().map(|&s| shapes[s as usize]).collect();
-                    cost_rows(f, Shapes::Local(&local, lo), m, lo..end, r, &mut cost);
+                    best_pairs(f, Shapes::Local(&local, lo), m, lo..end, r, &mut best);
                 } else {
-                    cost_rows(f, Shapes::Slots(shapes, slot), m, lo..end, r, &mut cost);
+                    best_pairs(f, Shapes::Slots(shapes, slot), m, lo..end, r, &mut best);
                 }
                 for (o, out_nn) in out.iter_mut().enumerate() {
-                    let i = start + o;
-                    let mut best = u64::MAX;
-                    for k in 0..r.min(i) {
-                        let j = i - k - 1;
-                        best = best.min(key(cost[(j - lo) * r + k], j));
-                    }
-                    let row = &cost[(i - lo) * r..(i - lo + 1) * r];
-                    for (k, &c) in row.iter().enumerate() {
-                        best = best.min(key(c, i + k + 1));
-                    }
-                    *out_nn = best as u32;
+                    *out_nn = best[start + o - lo] as u32;
                 }
             });
         }
