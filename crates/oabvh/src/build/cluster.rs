@@ -216,7 +216,7 @@ fn split_lengths<'a, T>(mut v: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> 
 /// Clusters the triangles, which start in the order `order`, into one tree.
 ///
 /// Shapes are large (hundreds of bytes for oriented boxes), so they never move: each
-/// cluster owns a slot in one array (its first triangle's position), a merged cluster
+/// cluster owns a slot in one array (its position in the initial order), a merged cluster
 /// takes the slot of its lower partner, and only the small position → slot map is
 /// compacted each round. Slots stay in position order, so the search reads them in
 /// order too.

@@ -137,7 +137,8 @@ fn build_rec<F: Fitter>(
         )
     };
     let shape = ctx.f.merge(&lsh, &rsh);
-    let tri = |id: u32| ctx.tris.get(id as usize).filter(|_| (id as usize) < ctx.n);
+    // Leaf ids are triangle numbers (< n); inner ids are n and up, beyond `tris`.
+    let tri = |id: u32| ctx.tris.get(id as usize);
     let hull = ctx.f.parent_hull(
         &shape,
         Child {
