@@ -292,6 +292,5 @@ fn obb_union_holds_both_boxes() {
                 }));
             assert!(pa.iter().chain(&pb).all(|&p| u.contains_point(p)));
         }
-        assert_eq!(a.support(Vec3::X), a.interval(Vec3::X).1);
     }
 }

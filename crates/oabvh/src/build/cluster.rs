@@ -130,14 +130,14 @@ fn best_pairs<F: Fitter>(
 /// `shapes[slot[i]]`.
 fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], slot: &[u32], search: Search) -> Vec<u32> {
     let m = slot.len();
-    let shape = |i: usize| &shapes[slot[i] as usize];
     let mut nn = vec![0u32; m];
     match search {
         Search::All => nn.par_iter_mut().enumerate().for_each(|(i, out)| {
+            let shapes = Shapes::Slots(shapes, slot);
             let mut best = u64::MAX;
             for j in 0..m {
                 if j != i {
-                    let c = f.merged_cost(shape(i), shape(j));
+                    let c = f.merged_cost(shapes.get(i), shapes.get(j));
                     best = best.min(key(tie_broken(c, i.min(j), i.max(j)), j));
                 }
             }
