@@ -75,6 +75,7 @@ fn main() {
             let ms = t.elapsed().as_secs_f64() * 1e3;
             let topts = TraceOptions {
                 push_to_origin: std::env::var("OABVH_PUSH_TO_ORIGIN").as_deref() == Ok("1"),
+                ..Default::default()
             };
             let mut cells = Vec::new();
             for (_, rays) in &sets {

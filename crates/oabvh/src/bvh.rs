@@ -179,6 +179,49 @@ impl Bvh {
         depth
     }
 
+    /// The mesh triangle numbers under node `node`, in leaf order (empty when `node` is
+    /// out of range).
+    pub fn subtree_prims(&self, node: u32) -> Vec<u32> {
+        let mut out = Vec::new();
+        if node as usize >= self.nodes.len() {
+            return out;
+        }
+        let mut stack = vec![node];
+        while let Some(i) = stack.pop() {
+            let n = self.nodes[i as usize];
+            if n.is_leaf() {
+                let r = n.first as usize..(n.first + n.count) as usize;
+                out.extend_from_slice(&self.prim_ids[r]);
+            } else {
+                stack.push(n.first + 1);
+                stack.push(n.first);
+            }
+        }
+        out
+    }
+
+    /// The node reached from the root by a path of child choices, `0` for a node's first
+    /// child and `1` for its second (the empty path is the root): a way to pick a subtree
+    /// by depth.
+    pub fn node_at_path(&self, path: &str) -> Result<u32, String> {
+        let mut node = 0u32;
+        for (depth, ch) in path.chars().enumerate() {
+            let n = self.nodes[node as usize];
+            let step = match ch {
+                '0' => 0,
+                '1' => 1,
+                _ => return Err(format!("path '{path}': '{ch}' is not 0 or 1")),
+            };
+            if n.is_leaf() {
+                return Err(format!(
+                    "path '{path}': node {node} at depth {depth} is a leaf"
+                ));
+            }
+            node = n.first + step;
+        }
+        Ok(node)
+    }
+
     /// Triangles, nodes, leaves, depth and SAH cost.
     pub fn stats(&self) -> BvhStats {
         let depths = self.node_depths();

@@ -11,6 +11,9 @@ use glam::Vec3;
 pub struct TraceOptions {
     /// Start with the report's phase that descends to the node holding the ray origin.
     pub push_to_origin: bool,
+    /// The node whose subtree is traced (0, the root, traces everything): the report's
+    /// head-node slider, for inspecting how one subtree's hulls fit.
+    pub root: u32,
 }
 
 /// Work done by traversals, summed over rays.
@@ -24,6 +27,11 @@ pub struct Counters {
     pub tri_tests: u64,
     /// Point-in-hull tests of the push-to-origin phase.
     pub origin_tests: u64,
+    /// Ray–hull tests made after the closest hit had been found (the cost of climbing
+    /// out of the tree; the report tints them red). Closest-hit queries only.
+    pub node_tests_after_hit: u64,
+    /// Ray–triangle tests made after the closest hit had been found.
+    pub tri_tests_after_hit: u64,
 }
 
 impl Counters {
@@ -33,6 +41,8 @@ impl Counters {
         self.node_tests += o.node_tests;
         self.tri_tests += o.tri_tests;
         self.origin_tests += o.origin_tests;
+        self.node_tests_after_hit += o.node_tests_after_hit;
+        self.tri_tests_after_hit += o.tri_tests_after_hit;
     }
 
     /// Node tests per ray.
@@ -111,10 +121,12 @@ fn traverse<H: Hull, const ANY: bool>(
         t: ray.tmax,
     };
     let mut found = false;
+    // Counts when the final closest hit was found, for the climb-out figures.
+    let mut at_hit = (0u64, 0u64);
+    let mut node = opts.root;
     c.node_tests += 1;
-    v.hulls[0].intersect(&r, ray.tmax)?;
+    v.hulls.get(node as usize)?.intersect(&r, ray.tmax)?;
     let mut stack = Stack::new();
-    let mut node = 0u32;
     if opts.push_to_origin {
         loop {
             let n = v.nodes[node as usize];
@@ -152,6 +164,7 @@ fn traverse<H: Hull, const ANY: bool>(
                     if !found || best.is_beaten_by(prim, t) {
                         best = Hit { prim, t };
                         found = true;
+                        at_hit = (c.node_tests, c.tri_tests);
                     }
                 }
             }
@@ -196,6 +209,10 @@ fn traverse<H: Hull, const ANY: bool>(
             }
         }
         break;
+    }
+    if found {
+        c.node_tests_after_hit += c.node_tests - at_hit.0;
+        c.tri_tests_after_hit += c.tri_tests - at_hit.1;
     }
     found.then_some(best)
 }

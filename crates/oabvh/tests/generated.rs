@@ -31,3 +31,60 @@ fn corrugated_roof_matches_brute_force() {
     let m = corrugated_roof(RoofParams::default());
     check_against_brute(&m, &rays_for(&m, 100_000), &ALL_CONFIGS);
 }
+
+/// Tracing a subtree answers exactly as brute force over that subtree's triangles, and the
+/// climb-out counts never exceed the totals (and are zero for rays that miss).
+#[test]
+fn subtree_trace_matches_brute_force_over_its_triangles() {
+    use oabvh::{build, BuildOptions, Counters, TraceOptions};
+    let m = random_soup(1500, 5, 10.0, 1.5);
+    let rays = rays_for(&m, 20_000);
+    for (builder, hull) in ALL_CONFIGS {
+        let bvh = build(&m, &BuildOptions::new(builder, hull)).unwrap();
+        for path in ["", "0", "1", "10", "011", "1101"] {
+            let root = bvh.node_at_path(path).unwrap();
+            let prims = bvh.subtree_prims(root);
+            assert!(!prims.is_empty());
+            let all = m.prepared_triangles();
+            let tris: Vec<_> = prims.iter().map(|&p| all[p as usize]).collect();
+            for (i, r) in rays.iter().enumerate() {
+                let mut c = Counters::default();
+                let opts = TraceOptions {
+                    root,
+                    push_to_origin: i % 2 == 0,
+                };
+                let got = bvh.intersect_with(r, opts, &mut c);
+                let want =
+                    oabvh::brute_force_intersect(&tris, r, &mut Counters::default()).map(|h| {
+                        oabvh::Hit {
+                            prim: prims[h.prim as usize],
+                            t: h.t,
+                        }
+                    });
+                // Brute force numbers the subset 0..; ties go to the smaller mesh number.
+                match (got, want) {
+                    (Some(g), Some(w)) => assert_eq!(g.t, w.t, "{builder} {hull} {path} ray {i}"),
+                    (g, w) => assert_eq!(g, w, "{builder} {hull} {path} ray {i}"),
+                }
+                assert!(c.node_tests_after_hit <= c.node_tests);
+                assert!(c.tri_tests_after_hit <= c.tri_tests);
+                if got.is_none() {
+                    assert_eq!((c.node_tests_after_hit, c.tri_tests_after_hit), (0, 0));
+                }
+            }
+        }
+    }
+}
+
+/// A path into a leaf and past it is an error naming the leaf; bad characters too.
+#[test]
+fn node_paths_are_checked() {
+    use oabvh::{build, BuildOptions, Builder, HullKind};
+    let m = random_soup(10, 5, 10.0, 1.5);
+    let bvh = build(&m, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
+    let deep = "0".repeat(40);
+    assert!(bvh.node_at_path(&deep).unwrap_err().contains("is a leaf"));
+    assert!(bvh.node_at_path("2").unwrap_err().contains("not 0 or 1"));
+    assert_eq!(bvh.subtree_prims(0).len(), 10);
+    assert!(bvh.subtree_prims(u32::MAX).is_empty());
+}

@@ -84,6 +84,7 @@ pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullK
                 let mut c = Counters::default();
                 let opts = TraceOptions {
                     push_to_origin: i % 2 == 1,
+                    ..Default::default()
                 };
                 let got = bvh.intersect_with(r, opts, &mut c);
                 if got != *want {
