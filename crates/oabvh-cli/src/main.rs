@@ -1,4 +1,6 @@
-//! The `oabvh` command line (SPEC.md): build and trace hierarchies.
+//! The `oabvh` command line (SPEC.md): build, trace and render hierarchies.
+
+mod render;
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -30,19 +32,21 @@ enum Command {
     Build(BuildArgs),
     /// Trace rays from a file and write the closest hits
     Trace(TraceArgs),
+    /// Render an image of the hierarchy (normals, cost, boxes, brute) to PNG
+    Render(render::RenderArgs),
 }
 
 #[derive(Args)]
-struct Common {
+pub(crate) struct Common {
     /// Hull type
     #[arg(long, default_value = "obb")]
-    hull: HullKind,
+    pub(crate) hull: HullKind,
     /// Builder
     #[arg(long, default_value = "ploc")]
-    builder: Builder,
+    pub(crate) builder: Builder,
     /// Worker threads (default: all cores)
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
-    threads: Option<u32>,
+    pub(crate) threads: Option<u32>,
 }
 
 #[derive(Args)]
@@ -82,7 +86,7 @@ struct TraceArgs {
     push_to_origin: bool,
 }
 
-fn set_threads(threads: Option<u32>) -> Result<usize, String> {
+pub(crate) fn set_threads(threads: Option<u32>) -> Result<usize, String> {
     if let Some(n) = threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n as usize)
@@ -92,12 +96,12 @@ fn set_threads(threads: Option<u32>) -> Result<usize, String> {
     Ok(rayon::current_num_threads())
 }
 
-fn load_mesh(path: &PathBuf) -> Result<Mesh, String> {
+pub(crate) fn load_mesh(path: &PathBuf) -> Result<Mesh, String> {
     Mesh::load(path).map_err(|e| e.to_string())
 }
 
 /// Builds with a progress bar on stderr that appears only once a build has run a second.
-fn build_with_progress(mesh: &Mesh, common: &Common) -> Result<(Bvh, f64), String> {
+pub(crate) fn build_with_progress(mesh: &Mesh, common: &Common) -> Result<(Bvh, f64), String> {
     let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::hidden());
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}")
@@ -196,6 +200,7 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
     };
     let opts = TraceOptions {
         push_to_origin: a.push_to_origin,
+        ..Default::default()
     };
     let t = Instant::now();
     let results: Vec<(Option<oabvh::Hit>, Counters)> = rays
@@ -257,6 +262,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Build(a)) => cmd_build(a),
         Some(Command::Trace(a)) => cmd_trace(a),
+        Some(Command::Render(a)) => render::cmd_render(a),
         None => cmd_default(),
     };
     match result {
