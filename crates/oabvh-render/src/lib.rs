@@ -31,7 +31,7 @@ mod shade;
 
 pub use colormap::{colormap_lut, node_colour, BACKGROUND};
 pub use cpu::render_cpu;
-pub use legend::{draw_legend, Legend};
+pub use legend::{draw_legend, draw_text, legend_layout, Legend};
 pub use mode::{CostMetric, Mode, RenderOptions};
 pub use oabvh::rays::Camera;
 pub use record::{Frame, FrameStats, PixelRecord, MISS};

@@ -29,10 +29,11 @@ pub fn shared_mesh(name: &str) -> Option<Mesh> {
     Some(Mesh::load(&path).unwrap_or_else(|e| panic!("{e}")))
 }
 
-/// A tiny mesh kept in the repository.
+/// A tiny mesh kept in the repository (in the library crate's `assets`; this file is
+/// shared by the other crates' tests too).
 pub fn repo_mesh(name: &str) -> Mesh {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("assets")
+        .join("../oabvh/assets")
         .join(name);
     Mesh::load(&path).unwrap_or_else(|e| panic!("{e}"))
 }
