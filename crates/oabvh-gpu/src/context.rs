@@ -72,8 +72,25 @@ impl Gpu {
 
     /// Opens a device on `adapter` with the adapter's own limits.
     pub fn with_adapter(adapter: wgpu::Adapter) -> Result<Self, GpuError> {
-        let info = adapter.get_info();
         let limits = adapter.limits();
+        Self::with_limits(adapter, limits)
+    }
+
+    /// Opens the environment's adapter (as [`Gpu::new`]) with storage buffers limited to
+    /// `bytes`: how a small GPU behaves, for tests of the too-large errors.
+    pub fn with_storage_limit(bytes: u64) -> Result<Self, GpuError> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = pollster::block_on(instance.request_adapter(&Default::default()))
+            .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
+        let mut limits = adapter.limits();
+        limits.max_storage_buffer_binding_size = bytes.min(limits.max_storage_buffer_binding_size);
+        Self::with_limits(adapter, limits)
+    }
+
+    /// Opens a device on `adapter` with the given limits (at most the adapter's).
+    pub fn with_limits(adapter: wgpu::Adapter, limits: wgpu::Limits) -> Result<Self, GpuError> {
+        let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("oabvh"),
             required_features: wgpu::Features::empty(),

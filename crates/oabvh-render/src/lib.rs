@@ -36,7 +36,7 @@ pub use mode::{CostMetric, Mode, RenderOptions};
 pub use oabvh::rays::Camera;
 pub use record::{Frame, FrameStats, PixelRecord, MISS};
 pub use scene::Scene;
-pub use shade::{legend_for, shade, shade_pixel, ShadeParams};
+pub use shade::{heat_value, legend_for, shade, shade_pixel, shade_with, ShadeParams};
 
 /// Why a render could not be made.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -9,12 +9,15 @@ use oabvh::glam::Vec3;
 use oabvh::rays::Camera;
 use oabvh::{build, BuildOptions, Builder, HullKind, Mesh};
 use oabvh_render::{
-    colormap_lut, legend_for, render_cpu, shade, Frame, Mode, PixelRecord, RenderOptions,
-    Scene, ShadeParams, BACKGROUND, MISS,
+    colormap_lut, legend_for, render_cpu, shade, Frame, Mode, PixelRecord, RenderOptions, Scene,
+    ShadeParams, BACKGROUND, MISS,
 };
 
 fn scene(mesh: &Mesh, builder: Builder, hull: HullKind) -> Scene {
-    Scene::new(mesh, build(mesh, &BuildOptions::new(builder, hull)).unwrap())
+    Scene::new(
+        mesh,
+        build(mesh, &BuildOptions::new(builder, hull)).unwrap(),
+    )
 }
 
 fn render(s: &Scene, opts: &RenderOptions) -> Frame {
@@ -26,7 +29,11 @@ fn plane(n: usize) -> Mesh {
     let mut positions = Vec::new();
     for j in 0..=n {
         for i in 0..=n {
-            positions.push(Vec3::new(i as f32 / n as f32 - 0.5, j as f32 / n as f32 - 0.5, 0.0));
+            positions.push(Vec3::new(
+                i as f32 / n as f32 - 0.5,
+                j as f32 / n as f32 - 0.5,
+                0.0,
+            ));
         }
     }
     let mut triangles = Vec::new();
@@ -56,7 +63,10 @@ fn a_plane_facing_the_camera_has_one_colour() {
         let hit: Vec<_> = img.pixels().filter(|p| p.0 != BACKGROUND).collect();
         // The square spans 1/tan(30°)/1.5 ≈ 58 % of the view height: 36×36 pixels.
         assert!(hit.len() > 1200, "{hull}: only {} pixels hit", hit.len());
-        assert!(hit.iter().all(|p| p.0 == hit[0].0), "{hull}: more than one colour");
+        assert!(
+            hit.iter().all(|p| p.0 == hit[0].0),
+            "{hull}: more than one colour"
+        );
         // The normal +Z faces the camera: (0.5, 0.5, 1) as RGB.
         assert_eq!(hit[0].0, [128, 128, 255, 255]);
         // The corners of the view miss it.
@@ -160,7 +170,12 @@ fn boxes_are_non_empty_and_independent_of_triangles() {
             }
             // Move every triangle far away: the hulls, not the triangles, make the image.
             let mut moved = s.clone();
-            for t in moved.bvh.triangles.iter_mut().chain(moved.mesh_triangles.iter_mut()) {
+            for t in moved
+                .bvh
+                .triangles
+                .iter_mut()
+                .chain(moved.mesh_triangles.iter_mut())
+            {
                 *t = [Vec3::splat(1e6); 3];
             }
             assert_eq!(render(&moved, &opts).records, frame.records);
@@ -188,16 +203,27 @@ fn root_of_a_leaf_shows_one_triangle() {
         let mut sub = opts;
         sub.trace.root = leaf;
         let f = render(&s, &sub);
-        let prims: std::collections::HashSet<u32> =
-            f.records.iter().map(|r| r.prim).filter(|&p| p != MISS).collect();
-        assert_eq!(prims.into_iter().collect::<Vec<_>>(), vec![centre], "{hull}");
+        let prims: std::collections::HashSet<u32> = f
+            .records
+            .iter()
+            .map(|r| r.prim)
+            .filter(|&p| p != MISS)
+            .collect();
+        assert_eq!(
+            prims.into_iter().collect::<Vec<_>>(),
+            vec![centre],
+            "{hull}"
+        );
         // An inner subtree shows exactly its own triangles, no others.
         let inner = s.bvh.node_at_path("01").unwrap();
         let own: std::collections::HashSet<u32> = s.bvh.subtree_prims(inner).into_iter().collect();
         sub.trace.root = inner;
         let f = render(&s, &sub);
         assert!(f.records.iter().any(|r| r.prim != MISS));
-        assert!(f.records.iter().all(|r| r.prim == MISS || own.contains(&r.prim)));
+        assert!(f
+            .records
+            .iter()
+            .all(|r| r.prim == MISS || own.contains(&r.prim)));
     }
 }
 
@@ -205,7 +231,10 @@ fn root_of_a_leaf_shows_one_triangle() {
 fn brute_force_equals_the_hierarchy_and_honours_its_count() {
     let m = repo_mesh("bunny-small.obj");
     let s = scene(&m, Builder::Ploc, HullKind::Obb);
-    for cam in [Camera::primary(&s.bvh.bounds), Camera::inside(&s.bvh.bounds)] {
+    for cam in [
+        Camera::primary(&s.bvh.bounds),
+        Camera::inside(&s.bvh.bounds),
+    ] {
         let mut opts = RenderOptions::new(&s, 80, 80, Mode::Normals);
         opts.camera = cam;
         let bvh = render(&s, &opts);
@@ -261,7 +290,11 @@ fn tiles_cover_odd_sizes_exactly() {
     }
     assert_eq!(
         frame.stats.node_tests,
-        frame.records.iter().map(|r| r.node_tests as u64).sum::<u64>()
+        frame
+            .records
+            .iter()
+            .map(|r| r.node_tests as u64)
+            .sum::<u64>()
     );
 }
 
@@ -277,5 +310,8 @@ fn bad_options_are_errors() {
     assert!(render_cpu(&s, &opts, None).is_err());
     opts.width = 16;
     opts.camera.vfov_degrees = 190.0;
-    assert!(render_cpu(&s, &opts, None).unwrap_err().to_string().contains("field of view"));
+    assert!(render_cpu(&s, &opts, None)
+        .unwrap_err()
+        .to_string()
+        .contains("field of view"));
 }
