@@ -233,3 +233,106 @@ fn no_arguments_uses_the_embedded_mesh() {
         .unwrap()
         .contains("992 triangles"));
 }
+
+fn png(path: &PathBuf) -> image::RgbaImage {
+    image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgba8()
+}
+
+const BACKGROUND: [u8; 4] = [24, 24, 28, 255];
+
+#[test]
+fn render_writes_each_mode_as_png() {
+    let cases: &[&[&str]] = &[
+        &["--mode", "normals"],
+        &["--mode", "cost", "--climb-out", "--metric", "nodes"],
+        &["--mode", "boxes", "--depth", "3", "--hull", "aabb"],
+        &["--mode", "brute", "--triangles", "500"],
+        &["--mode", "normals", "--root-path", "01", "--builder", "sah"],
+        &["--mode", "normals", "--camera", "inside", "--push-to-origin"],
+        &["--eye", "0,2,9", "--target", "0,0.5,0", "--fov", "40"],
+    ];
+    for (i, extra) in cases.iter().enumerate() {
+        let out_path = tmp(&format!("render{i}.png"));
+        let o = out_path.display().to_string();
+        let mut args = vec!["render", "-o", &o, "--width", "120", "--height", "90"];
+        args.extend_from_slice(extra);
+        let out = oabvh(&args);
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("Mrays/s"), "{text}");
+        let img = png(&out_path);
+        assert_eq!(img.dimensions(), (120, 90));
+        let drawn = img.pixels().filter(|p| p.0 != BACKGROUND).count();
+        assert!(drawn > 200, "{args:?}: only {drawn} pixels drawn");
+    }
+}
+
+#[test]
+fn render_json_reports_time_and_rate() {
+    let out_path = tmp("r.png");
+    let o = out_path.display().to_string();
+    let out = oabvh(&[
+        "render", &teapot(), "-o", &o, "--mode", "cost", "--width", "64", "--height", "64",
+        "--json", "--root", "1",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in ["render_ms", "mrays_per_s", "node_tests_per_ray", "tri_tests_per_ray", "device"] {
+        assert!(v.get(key).is_some(), "no {key} in {v}");
+    }
+    assert_eq!(v["root"], 1);
+    assert_eq!(v["root_depth"], 1);
+    assert!(v["mrays_per_s"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn render_errors_are_clear() {
+    let o = tmp("bad.png").display().to_string();
+    let cases: &[(&[&str], i32, &str)] = &[
+        (&["--root", "99999999"], 1, "does not exist"),
+        (&["--root-path", "0000000000000000000000000000000"], 1, "is a leaf"),
+        (&["--triangles", "99999999"], 1, "has only"),
+        (&["--camera", "sideways"], 1, "unknown camera"),
+        (&["--eye", "1,2"], 2, "X,Y,Z"),
+        (&["--mode", "shiny"], 2, "unknown mode"),
+        (&["--fov", "0"], 1, "field of view"),
+    ];
+    for (extra, code, msg) in cases {
+        let mut args = vec!["render", "-o", &o, "--width", "16", "--height", "16"];
+        args.extend_from_slice(extra);
+        let out = oabvh(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(*code), "{args:?}: {err}");
+        assert!(err.contains(msg), "{args:?}: {err}");
+    }
+    let out = oabvh(&["render", "-o", "x.jpg"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("x.jpg"));
+}
+
+/// `--gpu` gives the CPU's image (normals mode: ≥ 99.9 % of pixels identical), or with no
+/// adapter a clear error — a failure when `OABVH_REQUIRE_GPU=1`.
+#[test]
+fn render_gpu_matches_cpu() {
+    let (c, g) = (tmp("cpu.png"), tmp("gpu.png"));
+    let (cs, gs) = (c.display().to_string(), g.display().to_string());
+    let common = ["--width", "128", "--height", "128"];
+    let out = oabvh(&[&["render", "-o", &cs][..], &common].concat());
+    assert!(out.status.success());
+    let out = oabvh(&[&["render", "--gpu", "-o", &gs][..], &common].concat());
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("no GPU adapter") && err.contains("without --gpu"), "{err}");
+        if std::env::var("OABVH_REQUIRE_GPU").as_deref() == Ok("1") {
+            panic!("{err} and OABVH_REQUIRE_GPU=1");
+        }
+        eprintln!("SKIPPED: {err}");
+        return;
+    }
+    assert!(String::from_utf8_lossy(&out.stdout).contains("on gpu"));
+    let (a, b) = (png(&c), png(&g));
+    let same = a.pixels().zip(b.pixels()).filter(|(x, y)| x == y).count();
+    assert!(same as f64 >= 0.999 * (128.0 * 128.0), "{same} of 16384 pixels agree");
+}
