@@ -29,7 +29,8 @@ pub struct RenderArgs {
     /// Image height
     #[arg(long, default_value_t = 1024)]
     height: u32,
-    /// Camera preset (SPEC.md): primary or inside; --eye/--target override it
+    /// Camera preset (SPEC.md) for the traced subtree's bounds: primary or inside;
+    /// --eye/--target override it
     #[arg(long, default_value = "primary")]
     camera: String,
     /// Eye position X,Y,Z
@@ -101,8 +102,11 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
     Ok(Vec3::from(v))
 }
 
-fn camera(a: &RenderArgs, scene: &Scene) -> Result<Camera, String> {
-    let b = &scene.bvh.bounds;
+/// The camera: a preset (framing the traced subtree's hull, so a subtree fills the view)
+/// unless --eye / --target say otherwise.
+fn camera(a: &RenderArgs, scene: &Scene, root: u32) -> Result<Camera, String> {
+    let framed = scene.bvh.hulls.as_obb(root as usize).aabb();
+    let b = &framed;
     let preset = match a.camera.as_str() {
         "primary" => Camera::primary(b),
         "inside" => Camera::inside(b),
@@ -179,7 +183,6 @@ pub fn cmd_render(a: RenderArgs) -> Result<(), String> {
     };
     let scene = Scene::new(&mesh, bvh);
     let mut opts = RenderOptions::new(&scene, a.width, a.height, a.mode);
-    opts.camera = camera(&a, &scene)?;
     opts.metric = a.metric;
     opts.climb_out = a.climb_out;
     opts.depth = a.depth;
@@ -200,6 +203,10 @@ pub fn cmd_render(a: RenderArgs) -> Result<(), String> {
         (None, Some(p)) => scene.bvh.node_at_path(p)?,
         (None, None) => 0,
     };
+    if opts.trace.root as usize >= scene.bvh.nodes.len() {
+        opts.check(&scene).map_err(|e| e.to_string())?;
+    }
+    opts.camera = camera(&a, &scene, opts.trace.root)?;
     opts.check(&scene).map_err(|e| e.to_string())?;
     let (frame, device) = if a.gpu {
         let gpu = oabvh_gpu::Gpu::new()
