@@ -212,8 +212,14 @@ pub fn cmd_render(a: RenderArgs) -> Result<(), String> {
         let gpu = oabvh_gpu::Gpu::new()
             .map_err(|e| format!("{e}; render without --gpu to use the CPU"))?;
         let gscene = oabvh_gpu::GpuScene::upload(&gpu, &scene, &name).map_err(|e| e.to_string())?;
-        let frame =
-            oabvh_gpu::render_gpu(&gpu, &gscene, &scene, &opts).map_err(|e| e.to_string())?;
+        let mut tracer = oabvh_gpu::Tracer::new(&gpu, &gscene).map_err(|e| e.to_string())?;
+        // Drivers may compile shaders at their first dispatch (lavapipe without its disk
+        // cache takes about a second): a tiny warm-up frame keeps that out of the time.
+        let mut warm = opts;
+        (warm.width, warm.height) = (8, 8);
+        let gpu_err = |e: oabvh_gpu::GpuError| e.to_string();
+        tracer.render(&gpu, &gscene, &scene, &warm).map_err(gpu_err)?;
+        let frame = tracer.render(&gpu, &gscene, &scene, &opts).map_err(gpu_err)?;
         (frame, format!("gpu: {}", gpu.describe()))
     } else {
         (
