@@ -218,8 +218,12 @@ pub fn cmd_render(a: RenderArgs) -> Result<(), String> {
         let mut warm = opts;
         (warm.width, warm.height) = (8, 8);
         let gpu_err = |e: oabvh_gpu::GpuError| e.to_string();
-        tracer.render(&gpu, &gscene, &scene, &warm).map_err(gpu_err)?;
-        let frame = tracer.render(&gpu, &gscene, &scene, &opts).map_err(gpu_err)?;
+        tracer
+            .render(&gpu, &gscene, &scene, &warm)
+            .map_err(gpu_err)?;
+        let frame = tracer
+            .render(&gpu, &gscene, &scene, &opts)
+            .map_err(gpu_err)?;
         (frame, format!("gpu: {}", gpu.describe()))
     } else {
         (

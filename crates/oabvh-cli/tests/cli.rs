@@ -250,7 +250,13 @@ fn render_writes_each_mode_as_png() {
         &["--mode", "boxes", "--depth", "3", "--hull", "aabb"],
         &["--mode", "brute", "--triangles", "500"],
         &["--mode", "normals", "--root-path", "01", "--builder", "sah"],
-        &["--mode", "normals", "--camera", "inside", "--push-to-origin"],
+        &[
+            "--mode",
+            "normals",
+            "--camera",
+            "inside",
+            "--push-to-origin",
+        ],
         &["--eye", "0,2,9", "--target", "0,0.5,0", "--fov", "40"],
     ];
     for (i, extra) in cases.iter().enumerate() {
@@ -259,7 +265,11 @@ fn render_writes_each_mode_as_png() {
         let mut args = vec!["render", "-o", &o, "--width", "120", "--height", "90"];
         args.extend_from_slice(extra);
         let out = oabvh(&args);
-        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(text.contains("Mrays/s"), "{text}");
         let img = png(&out_path);
@@ -274,12 +284,33 @@ fn render_json_reports_time_and_rate() {
     let out_path = tmp("r.png");
     let o = out_path.display().to_string();
     let out = oabvh(&[
-        "render", &teapot(), "-o", &o, "--mode", "cost", "--width", "64", "--height", "64",
-        "--json", "--root", "1",
+        "render",
+        &teapot(),
+        "-o",
+        &o,
+        "--mode",
+        "cost",
+        "--width",
+        "64",
+        "--height",
+        "64",
+        "--json",
+        "--root",
+        "1",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for key in ["render_ms", "mrays_per_s", "node_tests_per_ray", "tri_tests_per_ray", "device"] {
+    for key in [
+        "render_ms",
+        "mrays_per_s",
+        "node_tests_per_ray",
+        "tri_tests_per_ray",
+        "device",
+    ] {
         assert!(v.get(key).is_some(), "no {key} in {v}");
     }
     assert_eq!(v["root"], 1);
@@ -292,7 +323,11 @@ fn render_errors_are_clear() {
     let o = tmp("bad.png").display().to_string();
     let cases: &[(&[&str], i32, &str)] = &[
         (&["--root", "99999999"], 1, "does not exist"),
-        (&["--root-path", "0000000000000000000000000000000"], 1, "is a leaf"),
+        (
+            &["--root-path", "0000000000000000000000000000000"],
+            1,
+            "is a leaf",
+        ),
         (&["--triangles", "99999999"], 1, "has only"),
         (&["--camera", "sideways"], 1, "unknown camera"),
         (&["--eye", "1,2"], 2, "X,Y,Z"),
@@ -324,7 +359,10 @@ fn render_gpu_matches_cpu() {
     let out = oabvh(&[&["render", "--gpu", "-o", &gs][..], &common].concat());
     if !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("no GPU adapter") && err.contains("without --gpu"), "{err}");
+        assert!(
+            err.contains("no GPU adapter") && err.contains("without --gpu"),
+            "{err}"
+        );
         if std::env::var("OABVH_REQUIRE_GPU").as_deref() == Ok("1") {
             panic!("{err} and OABVH_REQUIRE_GPU=1");
         }
@@ -334,5 +372,8 @@ fn render_gpu_matches_cpu() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("on gpu"));
     let (a, b) = (png(&c), png(&g));
     let same = a.pixels().zip(b.pixels()).filter(|(x, y)| x == y).count();
-    assert!(same as f64 >= 0.999 * (128.0 * 128.0), "{same} of 16384 pixels agree");
+    assert!(
+        same as f64 >= 0.999 * (128.0 * 128.0),
+        "{same} of 16384 pixels agree"
+    );
 }

@@ -15,7 +15,10 @@ fn best(mut f: impl FnMut() -> Duration) -> Duration {
 
 fn main() {
     let paths: Vec<String> = std::env::args().skip(1).collect();
-    let res: u32 = std::env::var("RES").ok().and_then(|s| s.parse().ok()).unwrap_or(1024);
+    let res: u32 = std::env::var("RES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1024);
     let gpu = Gpu::new().map_err(|e| eprintln!("GPU skipped: {e}")).ok();
     println!(
         "CPU: {} threads; GPU: {}; {res}x{res} primary rays, normals mode\n",
@@ -26,8 +29,15 @@ fn main() {
     println!("|---|---:|---|---:|---:|---:|");
     for path in &paths {
         let mesh = Mesh::load(path).unwrap_or_else(|e| panic!("{e}"));
-        let name = std::path::Path::new(path).file_name().unwrap().to_string_lossy();
-        for (builder, hull) in [(Builder::Ploc, HullKind::Obb), (Builder::Sah, HullKind::Aabb), (Builder::Sah, HullKind::Obb)] {
+        let name = std::path::Path::new(path)
+            .file_name()
+            .unwrap()
+            .to_string_lossy();
+        for (builder, hull) in [
+            (Builder::Ploc, HullKind::Obb),
+            (Builder::Sah, HullKind::Aabb),
+            (Builder::Sah, HullKind::Obb),
+        ] {
             let bvh = build(&mesh, &BuildOptions::new(builder, hull)).unwrap();
             let scene = Scene::new(&mesh, bvh);
             let opts = RenderOptions::new(&scene, res, res, Mode::Normals);
