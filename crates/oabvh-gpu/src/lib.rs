@@ -26,4 +26,4 @@ mod tracer;
 
 pub use context::{Gpu, GpuError};
 pub use layout::{GpuScene, AABB_NODE_BYTES, MAX_STACK, OBB_NODE_BYTES};
-pub use tracer::{render_gpu, shade_gpu, Tracer};
+pub use tracer::{render_gpu, shade_gpu, FrameTotals, Tracer};

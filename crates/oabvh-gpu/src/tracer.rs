@@ -124,6 +124,40 @@ fn pipeline(
         })
 }
 
+/// Frame totals the trace pass sums on the GPU (read with [`Tracer::read_totals`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FrameTotals {
+    /// Ray–hull tests of all pixels.
+    pub node_tests: u64,
+    /// Ray–triangle tests of all pixels.
+    pub tri_tests: u64,
+    /// Largest node + triangle tests of a pixel.
+    pub max_all: u32,
+    /// Largest node tests of a pixel.
+    pub max_nodes: u32,
+    /// Largest triangle tests of a pixel.
+    pub max_tris: u32,
+    /// Largest number of hulls a pixel's ray passed through (boxes mode).
+    pub max_hulls: u32,
+    /// Rays whose traversal stack would have overflowed.
+    pub overflowed: u32,
+    /// Rays that hit something.
+    pub hits: u32,
+}
+
+impl FrameTotals {
+    /// The top of the colour scale that [`ShadeParams::for_frame`] would pick.
+    pub fn heat_max(&self, mode: Mode, metric: CostMetric) -> u32 {
+        let m = match (mode, metric) {
+            (Mode::Boxes, _) => self.max_hulls,
+            (_, CostMetric::All) => self.max_all,
+            (_, CostMetric::Nodes) => self.max_nodes,
+            (_, CostMetric::Triangles) => self.max_tris,
+        };
+        m.max(1)
+    }
+}
+
 /// Pipelines for one scene (the trace shader is specialised to its hull kind and stack
 /// size) and the output buffers of the last image size.
 pub struct Tracer {
@@ -134,6 +168,7 @@ pub struct Tracer {
     lut: wgpu::Buffer,
     trace_params: wgpu::Buffer,
     shade_params: wgpu::Buffer,
+    totals: wgpu::Buffer,
     size: (u32, u32),
     records: Option<wgpu::Buffer>,
     pixels: Option<wgpu::Buffer>,
@@ -159,6 +194,7 @@ impl Tracer {
                     storage(3, true),
                     storage(4, true),
                     storage(5, false),
+                    storage(6, false),
                 ],
             });
             let shade_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -199,6 +235,14 @@ impl Tracer {
                 lut,
                 trace_params: ubuf("trace params", std::mem::size_of::<TraceParams>()),
                 shade_params: ubuf("shade params", std::mem::size_of::<ShadeUniform>()),
+                totals: dev.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("totals"),
+                    size: 40,
+                    usage: wgpu::BufferUsages::STORAGE
+                        | wgpu::BufferUsages::COPY_SRC
+                        | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                }),
                 size: (0, 0),
                 records: None,
                 pixels: None,
@@ -284,8 +328,10 @@ impl Tracer {
                 entry(3, &scene.prims),
                 entry(4, &scene.mesh_tris),
                 entry(5, self.records.as_ref().expect("sized")),
+                entry(6, &self.totals),
             ],
         });
+        enc.clear_buffer(&self.totals, 0, None);
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("trace"),
             timestamp_writes: None,
@@ -350,6 +396,22 @@ impl Tracer {
         pass.set_pipeline(&self.shade);
         pass.set_bind_group(0, &bind, &[]);
         pass.dispatch_workgroups(opts.width.div_ceil(8), opts.height.div_ceil(8), 1);
+    }
+
+    /// Reads the totals of the last trace submitted (waits for it).
+    pub fn read_totals(&self, gpu: &Gpu) -> Result<FrameTotals, GpuError> {
+        let b = read_back(gpu, &self.totals)?;
+        let w: Vec<u32> = bytemuck::pod_collect_to_vec(&b);
+        Ok(FrameTotals {
+            node_tests: w[0] as u64 | (w[1] as u64) << 32,
+            tri_tests: w[2] as u64 | (w[3] as u64) << 32,
+            max_all: w[4],
+            max_nodes: w[5],
+            max_tris: w[6],
+            max_hulls: w[7],
+            overflowed: w[8],
+            hits: w[9],
+        })
     }
 
     /// Traces `opts` and reads the records back; the frame's time is the trace alone

@@ -254,3 +254,33 @@ fn a_scene_beyond_the_buffer_limit_is_a_clear_error() {
         Ok(_) => panic!("{} nodes fit in 64 KiB?", s.bvh.nodes.len()),
     }
 }
+
+/// The totals the trace pass sums on the GPU equal the sums and maxima of its records.
+#[test]
+fn gpu_totals_match_the_records() {
+    let Some(g) = gpu() else { return };
+    let m = repo_mesh("teapot.obj");
+    let s = scene(&m, Builder::Ploc, HullKind::Obb);
+    for mode in [Mode::Cost, Mode::Boxes, Mode::Brute] {
+        let opts = RenderOptions::new(&s, 100, 70, mode);
+        let gs = GpuScene::upload(&g, &s, "teapot").unwrap();
+        let mut t = oabvh_gpu::Tracer::new(&g, &gs).unwrap();
+        let f = t.render(&g, &gs, &s, &opts).unwrap();
+        let tot = t.read_totals(&g).unwrap();
+        let r = &f.records;
+        assert_eq!(tot.node_tests, f.stats.node_tests, "{mode}");
+        assert_eq!(tot.tri_tests, f.stats.tri_tests, "{mode}");
+        assert_eq!(
+            tot.max_all,
+            r.iter().map(|x| x.node_tests + x.tri_tests).max().unwrap()
+        );
+        assert_eq!(tot.max_hulls, r.iter().map(|x| x.hulls).max().unwrap());
+        assert_eq!(
+            tot.hits as usize,
+            r.iter().filter(|x| x.prim != u32::MAX).count()
+        );
+        assert_eq!(tot.overflowed, 0);
+        let p = ShadeParams::for_frame(&opts, &f);
+        assert_eq!(tot.heat_max(mode, opts.metric), p.scale_max.max(1));
+    }
+}

@@ -56,6 +56,12 @@ struct Record {
 @group(0) @binding(3) var<storage, read> prims: array<u32>;
 @group(0) @binding(4) var<storage, read> mesh_tris: array<f32>;
 @group(0) @binding(5) var<storage, read_write> records: array<Record>;
+// Frame totals for the viewer's figures and colour scale: node tests (low, high word),
+// triangle tests (low, high), largest node+tri, node, tri and hull counts, overflowed
+// rays, rays that hit. Summed per workgroup first, so only one thread in 64 touches it.
+@group(0) @binding(6) var<storage, read_write> totals: array<atomic<u32>, 10>;
+
+var<workgroup> wg: array<atomic<u32>, 8>;
 
 struct Ray {
     o: vec3<f32>,
@@ -407,20 +413,56 @@ fn brute(r: Ray) -> Record {
     return rec;
 }
 
-@compute @workgroup_size(8, 8, 1)
-fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if (id.x >= P.width || id.y >= P.height) { return; }
-    let px = (2.0 * (f32(id.x) + 0.5) / f32(P.width) - 1.0) * P.tan_half_fov * P.aspect;
-    let py = (1.0 - 2.0 * (f32(id.y) + 0.5) / f32(P.height)) * P.tan_half_fov;
-    let d = normalize(P.forward + P.right * px + P.up * py);
-    let r = make_ray(P.eye, d);
-    var rec: Record;
-    if (P.mode == 1u) {
-        rec = boxes(r);
-    } else if (P.mode == 2u) {
-        rec = brute(r);
-    } else {
-        rec = closest_hit(r);
+fn add64(lo: u32, v: u32) {
+    let old = atomicAdd(&totals[lo], v);
+    if (old + v < old) {
+        atomicAdd(&totals[lo + 1u], 1u);
     }
-    records[id.y * P.width + id.x] = rec;
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn main(@builtin(global_invocation_id) id: vec3<u32>,
+        @builtin(local_invocation_index) li: u32) {
+    if (li < 8u) {
+        atomicStore(&wg[li], 0u);
+    }
+    workgroupBarrier();
+    if (id.x < P.width && id.y < P.height) {
+        let px = (2.0 * (f32(id.x) + 0.5) / f32(P.width) - 1.0) * P.tan_half_fov * P.aspect;
+        let py = (1.0 - 2.0 * (f32(id.y) + 0.5) / f32(P.height)) * P.tan_half_fov;
+        let d = normalize(P.forward + P.right * px + P.up * py);
+        let r = make_ray(P.eye, d);
+        var rec: Record;
+        if (P.mode == 1u) {
+            rec = boxes(r);
+        } else if (P.mode == 2u) {
+            rec = brute(r);
+        } else {
+            rec = closest_hit(r);
+        }
+        records[id.y * P.width + id.x] = rec;
+        atomicAdd(&wg[0], rec.node_tests);
+        atomicAdd(&wg[1], rec.tri_tests);
+        atomicMax(&wg[2], rec.node_tests + rec.tri_tests);
+        atomicMax(&wg[3], rec.node_tests);
+        atomicMax(&wg[4], rec.tri_tests);
+        atomicMax(&wg[5], rec.hulls);
+        if (P.mode != 2u && (rec.face & OVERFLOW) != 0u) {
+            atomicAdd(&wg[6], 1u);
+        }
+        if (rec.prim != MISS) {
+            atomicAdd(&wg[7], 1u);
+        }
+    }
+    workgroupBarrier();
+    if (li == 0u) {
+        add64(0u, atomicLoad(&wg[0]));
+        add64(2u, atomicLoad(&wg[1]));
+        atomicMax(&totals[4], atomicLoad(&wg[2]));
+        atomicMax(&totals[5], atomicLoad(&wg[3]));
+        atomicMax(&totals[6], atomicLoad(&wg[4]));
+        atomicMax(&totals[7], atomicLoad(&wg[5]));
+        atomicAdd(&totals[8], atomicLoad(&wg[6]));
+        atomicAdd(&totals[9], atomicLoad(&wg[7]));
+    }
 }
