@@ -34,6 +34,57 @@ enum Command {
     Trace(TraceArgs),
     /// Render an image of the hierarchy (normals, cost, boxes, brute) to PNG
     Render(render::RenderArgs),
+    /// Open the interactive viewer (the default with no subcommand)
+    View(ViewArgs),
+}
+
+#[derive(Args)]
+struct ViewArgs {
+    /// Mesh file (.obj or .ply); the embedded teapot when omitted
+    mesh: Option<PathBuf>,
+    #[command(flatten)]
+    common: Common,
+    /// Render this many frames once the mesh is ready, write --screenshot, and exit
+    #[arg(long)]
+    frames: Option<u32>,
+    /// Screenshot file (F12 writes it; with --frames, written at the end)
+    #[arg(long)]
+    screenshot: Option<PathBuf>,
+    /// Scripted input, one command per line (frames, wait, key, press, drop, open, set,
+    /// screenshot, quit)
+    #[arg(long)]
+    script: Option<PathBuf>,
+    /// Window width in logical pixels
+    #[arg(long, default_value_t = 1280)]
+    width: u32,
+    /// Window height in logical pixels
+    #[arg(long, default_value_t = 720)]
+    height: u32,
+}
+
+fn cmd_view(a: ViewArgs) -> Result<(), String> {
+    set_threads(a.common.threads)?;
+    if let Some(p) = &a.screenshot {
+        if p.extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            != Some("png".into())
+        {
+            return Err(format!(
+                "{}: the screenshot must be a .png file",
+                p.display()
+            ));
+        }
+    }
+    oabvh_viewer::run(oabvh_viewer::ViewerOptions {
+        mesh: a.mesh,
+        hull: a.common.hull,
+        builder: a.common.builder,
+        frames: a.frames,
+        screenshot: a.screenshot,
+        script: a.script,
+        size: (a.width.clamp(64, 16384), a.height.clamp(64, 16384)),
+    })
 }
 
 #[derive(Args)]
@@ -242,28 +293,26 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// With no subcommand: build the embedded teapot and print its summary.
-fn cmd_default() -> Result<(), String> {
-    let mesh = Mesh::embedded();
-    let common = Common {
-        hull: HullKind::Obb,
-        builder: Builder::Ploc,
-        threads: None,
-    };
-    let (bvh, ms) = build_with_progress(&mesh, &common)?;
-    let s = bvh.stats();
-    println!("oabvh: embedded teapot, {} triangles: ploc+obb in {ms:.1} ms, {} nodes, depth {}, SAH cost {:.2}", s.triangles, s.nodes, s.depth, s.sah_cost);
-    println!("The interactive viewer is not built yet. Try: oabvh build MESH, oabvh trace MESH --rays RAYS (oabvh --help).");
-    Ok(())
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Build(a)) => cmd_build(a),
         Some(Command::Trace(a)) => cmd_trace(a),
         Some(Command::Render(a)) => render::cmd_render(a),
-        None => cmd_default(),
+        Some(Command::View(a)) => cmd_view(a),
+        None => cmd_view(ViewArgs {
+            mesh: None,
+            common: Common {
+                hull: HullKind::Obb,
+                builder: Builder::Ploc,
+                threads: None,
+            },
+            frames: None,
+            screenshot: None,
+            script: None,
+            width: 1280,
+            height: 720,
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

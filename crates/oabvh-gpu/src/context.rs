@@ -31,6 +31,8 @@ impl std::error::Error for GpuError {}
 
 /// A GPU device and its queue.
 pub struct Gpu {
+    /// The adapter the device was opened on.
+    pub adapter: wgpu::Adapter,
     /// The wgpu device.
     pub device: wgpu::Device,
     /// Its queue.
@@ -101,6 +103,7 @@ impl Gpu {
         }))
         .map_err(|e| GpuError::Device(format!("{}: {e}", info.name)))?;
         Ok(Self {
+            adapter,
             device,
             queue,
             info,

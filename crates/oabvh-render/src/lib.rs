@@ -57,4 +57,5 @@ pub fn save_png(image: &image::RgbaImage, path: &std::path::Path) -> Result<(), 
         .map_err(|e| RenderError(format!("{}: cannot write PNG: {e}", path.display())))
 }
 
+pub use image;
 pub use image::RgbaImage;

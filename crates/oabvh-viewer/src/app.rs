@@ -1,0 +1,867 @@
+//! The window: winit events in, one GPU-traced frame and the egui panel out per redraw.
+
+use crate::camera::{FlyCamera, MoveInput};
+use crate::loader::{Job, Loaded, Source};
+use crate::present::Presenter;
+use crate::script::{self, Step};
+use crate::ui::{self, Figures, Settings};
+use crate::ViewerOptions;
+use oabvh::{Builder, HullKind, Mesh};
+use oabvh_gpu::{Gpu, GpuScene, Tracer};
+use oabvh_render::{Mode, RenderOptions, Scene, ShadeParams};
+use std::collections::{HashSet, VecDeque};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use winit::application::ApplicationHandler;
+use winit::dpi::LogicalSize;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::keyboard::{KeyCode, PhysicalKey};
+use winit::window::{Window, WindowId};
+
+/// Opens the viewer and runs it until the window closes (or the scripted frames end).
+pub fn run(opts: ViewerOptions) -> Result<(), String> {
+    let script = match &opts.script {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            script::parse(&p.display().to_string(), &text)?
+        }
+        None => Vec::new(),
+    };
+    let event_loop = EventLoop::new().map_err(|e| {
+        format!("cannot open a window: {e} (no display? `oabvh render` makes images without one)")
+    })?;
+    event_loop.set_control_flow(ControlFlow::Poll);
+    let mut app = App::new(opts, script);
+    event_loop
+        .run_app(&mut app)
+        .map_err(|e| format!("window event loop: {e}"))?;
+    match app.fatal {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// Everything tied to the window and the device.
+struct Gfx {
+    window: Arc<Window>,
+    instance: wgpu::Instance,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+    gpu: Gpu,
+    presenter: Presenter,
+    egui_ctx: egui::Context,
+    egui_state: egui_winit::State,
+    egui_renderer: egui_wgpu::Renderer,
+}
+
+/// The mesh being shown, its hierarchy and its GPU buffers.
+struct Active {
+    scene: Scene,
+    mesh: Arc<Mesh>,
+    name: String,
+    gscene: GpuScene,
+    tracer: Tracer,
+    build_ms: f64,
+    builder: Builder,
+    stats: oabvh::BvhStats,
+    parents: Vec<u32>,
+}
+
+#[derive(Default)]
+struct Mouse {
+    look: bool,
+    pan: bool,
+    last: Option<(f64, f64)>,
+}
+
+struct App {
+    opts: ViewerOptions,
+    script: VecDeque<Step>,
+    gfx: Option<Gfx>,
+    fatal: Option<String>,
+    active: Option<Active>,
+    job: Option<Job>,
+    error: Option<String>,
+    cam: FlyCamera,
+    keys: HashSet<KeyCode>,
+    /// Scripted key holds: key and when to release it.
+    holds: Vec<(KeyCode, Instant)>,
+    mouse: Mouse,
+    settings: Settings,
+    figures: Figures,
+    last_frame: Instant,
+    frames: u32,
+    wait_frames: u32,
+    screenshot: Option<PathBuf>,
+    shots: u32,
+    show_panel: bool,
+}
+
+fn key_code(name: &str) -> Option<KeyCode> {
+    Some(match name.to_ascii_lowercase().as_str() {
+        "w" => KeyCode::KeyW,
+        "a" => KeyCode::KeyA,
+        "s" => KeyCode::KeyS,
+        "d" => KeyCode::KeyD,
+        "q" => KeyCode::KeyQ,
+        "e" => KeyCode::KeyE,
+        "f" => KeyCode::KeyF,
+        "r" => KeyCode::KeyR,
+        "space" => KeyCode::Space,
+        "shift" => KeyCode::ShiftLeft,
+        "ctrl" => KeyCode::ControlLeft,
+        "tab" => KeyCode::Tab,
+        "f12" => KeyCode::F12,
+        "escape" | "esc" => KeyCode::Escape,
+        _ => return None,
+    })
+}
+
+fn parents(nodes: &[oabvh::Node]) -> Vec<u32> {
+    let mut p = vec![0u32; nodes.len()];
+    for (i, n) in nodes.iter().enumerate() {
+        if !n.is_leaf() {
+            p[n.first as usize] = i as u32;
+            p[n.first as usize + 1] = i as u32;
+        }
+    }
+    p
+}
+
+impl App {
+    fn new(opts: ViewerOptions, script: Vec<Step>) -> Self {
+        let settings = Settings {
+            mode: Mode::Normals,
+            brute: false,
+            brute_triangles: 1000,
+            metric: Default::default(),
+            climb_out: false,
+            push_to_origin: false,
+            hull: opts.hull,
+            builder: opts.builder,
+            root: 0,
+            boxes_depth: None,
+            resolution: 1.0,
+            path: opts
+                .mesh
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+        };
+        let source = match &opts.mesh {
+            Some(p) => Source::File(p.clone()),
+            None => Source::Mesh(Arc::new(Mesh::embedded()), "embedded teapot".into()),
+        };
+        let job = Job::start(source, opts.builder, opts.hull);
+        Self {
+            opts,
+            script: script.into(),
+            gfx: None,
+            fatal: None,
+            active: None,
+            job: Some(job),
+            error: None,
+            cam: FlyCamera::look_at(oabvh::glam::Vec3::Z, oabvh::glam::Vec3::ZERO, 1.0),
+            keys: HashSet::new(),
+            holds: Vec::new(),
+            mouse: Mouse::default(),
+            settings,
+            figures: Figures::default(),
+            last_frame: Instant::now(),
+            frames: 0,
+            wait_frames: 0,
+            screenshot: None,
+            shots: 0,
+            show_panel: true,
+        }
+    }
+
+    fn init_gfx(&mut self, el: &ActiveEventLoop) -> Result<Gfx, String> {
+        let (w, h) = self.opts.size;
+        let attrs = Window::default_attributes()
+            .with_title("oabvh")
+            .with_inner_size(LogicalSize::new(w as f64, h as f64));
+        let window = Arc::new(
+            el.create_window(attrs)
+                .map_err(|e| format!("cannot open a window: {e}"))?,
+        );
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let surface = instance
+            .create_surface(window.clone())
+            .map_err(|e| format!("cannot draw into the window: {e}"))?;
+        let gpu = Gpu::with_instance(&instance, Some(&surface)).map_err(|e| {
+            format!("{e}. The viewer needs a GPU adapter; `oabvh render` makes the same images on the CPU")
+        })?;
+        let size = window.inner_size();
+        let mut config = surface
+            .get_default_config(&gpu.adapter, size.width.max(1), size.height.max(1))
+            .ok_or("the window's surface does not work with this adapter")?;
+        let caps = surface.get_capabilities(&gpu.adapter);
+        // A plain (non-sRGB) format shows the shade pass's bytes as they are.
+        if let Some(f) = caps.formats.iter().find(|f| !f.is_srgb()) {
+            config.format = *f;
+        }
+        config.present_mode = wgpu::PresentMode::AutoNoVsync;
+        surface.configure(&gpu.device, &config);
+        let presenter = Presenter::new(&gpu, config.format);
+        let egui_ctx = egui::Context::default();
+        let egui_state = egui_winit::State::new(
+            egui_ctx.clone(),
+            egui::ViewportId::ROOT,
+            &window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(gpu.limits.max_texture_dimension_2d as usize),
+        );
+        let egui_renderer =
+            egui_wgpu::Renderer::new(&gpu.device, config.format, Default::default());
+        self.figures.device = gpu.describe();
+        // Software adapters trace at half resolution by default to stay interactive.
+        if gpu.info.device_type == wgpu::DeviceType::Cpu {
+            self.settings.resolution = 0.5;
+        }
+        Ok(Gfx {
+            window,
+            instance,
+            surface,
+            config,
+            gpu,
+            presenter,
+            egui_ctx,
+            egui_state,
+            egui_renderer,
+        })
+    }
+
+    /// Installs a finished job's scene (uploading it), or shows its error.
+    fn finish_job(&mut self, result: Result<Loaded, String>) {
+        let Some(gfx) = &self.gfx else { return };
+        let loaded = match result {
+            Ok(l) => l,
+            Err(e) => {
+                self.error = Some(e);
+                self.ensure_some_scene();
+                return;
+            }
+        };
+        let same_mesh = self
+            .active
+            .as_ref()
+            .is_some_and(|a| Arc::ptr_eq(&a.mesh, &loaded.mesh));
+        let scene = Scene::new(&loaded.mesh, loaded.bvh);
+        let upload = GpuScene::upload(&gfx.gpu, &scene, &loaded.name)
+            .and_then(|g| Tracer::new(&gfx.gpu, &g).map(|t| (g, t)));
+        match upload {
+            Ok((gscene, tracer)) => {
+                let stats = scene.bvh.stats();
+                let parents = parents(&scene.bvh.nodes);
+                if !same_mesh {
+                    self.cam = FlyCamera::framing(&scene.bvh.bounds);
+                    self.settings.brute_triangles = self
+                        .settings
+                        .brute_triangles
+                        .min(stats.triangles as u32)
+                        .max(1);
+                }
+                self.settings.root = 0;
+                self.settings.hull = loaded.hull;
+                self.settings.builder = loaded.builder;
+                self.error = None;
+                self.active = Some(Active {
+                    scene,
+                    mesh: loaded.mesh,
+                    name: loaded.name,
+                    gscene,
+                    tracer,
+                    build_ms: loaded.build_ms,
+                    builder: loaded.builder,
+                    stats,
+                    parents,
+                });
+            }
+            Err(e) => {
+                self.error = Some(e.to_string());
+                self.settings.hull = self
+                    .active
+                    .as_ref()
+                    .map_or(loaded.hull, |a| a.scene.bvh.hull_kind());
+            }
+        }
+        self.ensure_some_scene();
+    }
+
+    /// Without any scene (the first file failed), falls back to the embedded mesh.
+    fn ensure_some_scene(&mut self) {
+        if self.active.is_none() && self.job.is_none() {
+            self.job = Some(Job::start(
+                Source::Mesh(Arc::new(Mesh::embedded()), "embedded teapot".into()),
+                self.settings.builder,
+                self.settings.hull,
+            ));
+        }
+    }
+
+    fn open(&mut self, path: &Path) {
+        if self.job.is_some() {
+            self.error = Some(format!(
+                "{}: wait for the current job to finish",
+                path.display()
+            ));
+            return;
+        }
+        self.settings.path = path.display().to_string();
+        self.job = Some(Job::start(
+            Source::File(path.to_path_buf()),
+            self.settings.builder,
+            self.settings.hull,
+        ));
+    }
+
+    /// Rebuilds when the panel changed hull or builder.
+    fn rebuild_if_changed(&mut self) {
+        let Some(a) = &self.active else { return };
+        let current = (a.scene.bvh.hull_kind(), a.builder);
+        if self.job.is_none() && (self.settings.hull, self.settings.builder) != current {
+            self.job = Some(Job::start(
+                Source::Mesh(a.mesh.clone(), a.name.clone()),
+                self.settings.builder,
+                self.settings.hull,
+            ));
+        }
+    }
+
+    fn handle_key(&mut self, el: &ActiveEventLoop, code: KeyCode, pressed: bool) {
+        if pressed {
+            if self.keys.insert(code) {
+                match code {
+                    KeyCode::KeyF => {
+                        if let Some(a) = &self.active {
+                            let b = a.scene.bvh.hulls.as_obb(self.settings.root as usize).aabb();
+                            let speed = self.cam.speed;
+                            self.cam = FlyCamera::framing(&b);
+                            self.cam.speed = speed;
+                        }
+                    }
+                    KeyCode::KeyR => self.cam.reset(),
+                    KeyCode::F12 => self.screenshot = Some(self.next_shot_path()),
+                    KeyCode::Tab => self.show_panel = !self.show_panel,
+                    KeyCode::Escape => el.exit(),
+                    _ => {}
+                }
+            }
+        } else {
+            self.keys.remove(&code);
+        }
+    }
+
+    fn next_shot_path(&mut self) -> PathBuf {
+        self.shots += 1;
+        match &self.opts.screenshot {
+            Some(p) if self.opts.frames.is_none() => p.clone(),
+            _ => PathBuf::from(format!("oabvh-screenshot-{}.png", self.shots)),
+        }
+    }
+
+    fn move_input(&self) -> MoveInput {
+        let k = |c: KeyCode| self.keys.contains(&c) as i32 as f32;
+        MoveInput {
+            forward: k(KeyCode::KeyW) - k(KeyCode::KeyS),
+            right: k(KeyCode::KeyD) - k(KeyCode::KeyA),
+            up: (k(KeyCode::KeyE) + k(KeyCode::Space)).min(1.0)
+                - (k(KeyCode::KeyQ) + k(KeyCode::ControlLeft)).min(1.0),
+            fast: self.keys.contains(&KeyCode::ShiftLeft)
+                || self.keys.contains(&KeyCode::ShiftRight),
+        }
+    }
+
+    /// Runs script steps until one has to wait.
+    fn run_script(&mut self, el: &ActiveEventLoop) {
+        let now = Instant::now();
+        let due: Vec<KeyCode> = self
+            .holds
+            .iter()
+            .filter(|(_, t)| *t <= now)
+            .map(|(k, _)| *k)
+            .collect();
+        for k in due {
+            self.handle_key(el, k, false);
+        }
+        self.holds.retain(|(_, t)| *t > now);
+        if self.wait_frames > 0 {
+            self.wait_frames -= 1;
+            return;
+        }
+        while let Some(step) = self.script.pop_front() {
+            match step {
+                Step::Frames(n) => {
+                    self.wait_frames = n;
+                    return;
+                }
+                Step::Wait => {
+                    if self.job.is_some() || !self.holds.is_empty() || self.active.is_none() {
+                        self.script.push_front(Step::Wait);
+                        return;
+                    }
+                }
+                Step::Key(name, secs) => match key_code(&name) {
+                    Some(k) => {
+                        self.handle_key(el, k, true);
+                        self.holds.push((k, now + Duration::from_secs_f32(secs)));
+                    }
+                    None => self.error = Some(format!("script: unknown key '{name}'")),
+                },
+                Step::Press(name) => match key_code(&name) {
+                    Some(k) => {
+                        self.handle_key(el, k, true);
+                        self.handle_key(el, k, false);
+                    }
+                    None => self.error = Some(format!("script: unknown key '{name}'")),
+                },
+                Step::Drop(p) | Step::Open(p) => self.open(&p),
+                Step::Set(k, v) => {
+                    let r = match k.as_str() {
+                        "mode" => v.parse::<Mode>().map(|m| {
+                            self.settings.brute = m == Mode::Brute;
+                            if m != Mode::Brute {
+                                self.settings.mode = m;
+                            }
+                        }),
+                        "hull" => v.parse::<HullKind>().map(|h| self.settings.hull = h),
+                        "builder" => v.parse::<Builder>().map(|b| self.settings.builder = b),
+                        _ => Err(format!("script: unknown setting '{k}'")),
+                    };
+                    if let Err(e) = r {
+                        self.error = Some(e);
+                    }
+                }
+                Step::Screenshot(p) => {
+                    self.screenshot = Some(p);
+                    return;
+                }
+                Step::Quit => {
+                    el.exit();
+                    return;
+                }
+            }
+        }
+    }
+
+    fn redraw(&mut self, el: &ActiveEventLoop) {
+        let now = Instant::now();
+        let dt = (now - self.last_frame).as_secs_f32();
+        self.last_frame = now;
+        if let Some(r) = self.job.as_ref().and_then(|j| j.poll()) {
+            self.job = None;
+            self.finish_job(r);
+        }
+        self.run_script(el);
+        self.cam.advance(&self.move_input(), dt);
+        let Some(gfx) = self.gfx.as_mut() else { return };
+        let (ww, wh) = (gfx.config.width, gfx.config.height);
+        let size = gfx.window.inner_size();
+        if size.width == 0 || size.height == 0 {
+            return; // minimised
+        }
+        let tw = ((ww as f32 * self.settings.resolution) as u32).max(1);
+        let th = ((wh as f32 * self.settings.resolution) as u32).max(1);
+        // Trace, wait, read the totals (this frame's colour scale and figures).
+        let mut traced: Option<(RenderOptions, ShadeParams)> = None;
+        if let Some(a) = self.active.as_mut() {
+            let opts = render_options(&self.settings, &self.cam, a, tw, th);
+            let t = Instant::now();
+            let mut enc = gfx.gpu.device.create_command_encoder(&Default::default());
+            let r = a.tracer.encode_trace(&gfx.gpu, &a.gscene, &opts, &mut enc);
+            match r.and_then(|_| {
+                gfx.gpu.queue.submit([enc.finish()]);
+                a.tracer.read_totals(&gfx.gpu)
+            }) {
+                Ok(tot) => {
+                    let f = &mut self.figures;
+                    f.trace_ms = t.elapsed().as_secs_f64() * 1e3;
+                    f.rays = (tw * th) as u64;
+                    f.node_tests_per_ray = tot.node_tests as f64 / f.rays as f64;
+                    f.tri_tests_per_ray = tot.tri_tests as f64 / f.rays as f64;
+                    f.scale_max = tot.heat_max(opts.mode, opts.metric);
+                    f.traced = (tw, th);
+                    let params = ShadeParams {
+                        mode: opts.mode,
+                        metric: opts.metric,
+                        climb_out: opts.climb_out,
+                        single_depth: opts.depth.is_some(),
+                        scale_max: f.scale_max,
+                    };
+                    if tot.overflowed > 0 {
+                        self.error = Some(format!(
+                            "{} rays overflowed the GPU traversal stack",
+                            tot.overflowed
+                        ));
+                    }
+                    traced = Some((opts, params));
+                }
+                Err(e) => self.error = Some(e.to_string()),
+            }
+            let f = &mut self.figures;
+            f.name = a.name.clone();
+            f.triangles = a.stats.triangles;
+            f.nodes = a.stats.nodes;
+            f.depth = a.stats.depth;
+            f.build_ms = a.build_ms;
+            f.sah_cost = a.stats.sah_cost;
+            f.root_depth = a.scene.depths[opts.trace.root as usize];
+        }
+        let ms = dt as f64 * 1e3;
+        self.figures.frame_ms = if self.figures.frame_ms == 0.0 {
+            ms
+        } else {
+            0.9 * self.figures.frame_ms + 0.1 * ms
+        };
+        // The panel.
+        let raw = gfx.egui_state.take_egui_input(&gfx.window);
+        let busy = self.job.as_ref().map(|j| (j.what.clone(), j.progress()));
+        let mut req = ui::Requests::default();
+        let show = self.show_panel;
+        let full = gfx.egui_ctx.run_ui(raw, |ui| {
+            if show {
+                req = ui::panel(
+                    &gfx.egui_ctx,
+                    ui,
+                    &mut self.settings,
+                    &self.figures,
+                    busy.as_ref().map(|(w, p)| (w.as_str(), *p)),
+                    self.error.as_deref(),
+                );
+            }
+        });
+        gfx.egui_state
+            .handle_platform_output(&gfx.window, full.platform_output);
+        let ppp = full.pixels_per_point;
+        let jobs = gfx.egui_ctx.tessellate(full.shapes, ppp);
+        // Draw to the window.
+        let frame = match gfx.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(t)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(t) => Some(t),
+            wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => None,
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Validation => {
+                gfx.surface.configure(&gfx.gpu.device, &gfx.config);
+                None
+            }
+            wgpu::CurrentSurfaceTexture::Lost => {
+                match gfx.instance.create_surface(gfx.window.clone()) {
+                    Ok(s) => {
+                        gfx.surface = s;
+                        gfx.surface.configure(&gfx.gpu.device, &gfx.config);
+                    }
+                    Err(e) => self.error = Some(format!("the window's surface was lost: {e}")),
+                }
+                None
+            }
+        };
+        for (id, deltas) in &full.textures_delta.set {
+            for delta in deltas {
+                gfx.egui_renderer
+                    .update_texture(&gfx.gpu.device, &gfx.gpu.queue, *id, delta);
+            }
+        }
+        let sd = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [ww, wh],
+            pixels_per_point: ppp,
+        };
+        let shot = self.screenshot.take();
+        let mut targets: Vec<(wgpu::TextureView, Option<wgpu::Texture>)> = Vec::new();
+        if let Some(f) = &frame {
+            targets.push((f.texture.create_view(&Default::default()), None));
+        }
+        if shot.is_some() {
+            let tex = gfx.gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("screenshot"),
+                size: wgpu::Extent3d {
+                    width: ww,
+                    height: wh,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: gfx.config.format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            });
+            targets.push((tex.create_view(&Default::default()), Some(tex)));
+        }
+        let mut enc = gfx.gpu.device.create_command_encoder(&Default::default());
+        if let (Some(a), Some((opts, params))) = (&self.active, &traced) {
+            a.tracer
+                .encode_shade(&gfx.gpu, &a.gscene, opts, params, &mut enc);
+        }
+        let extra =
+            gfx.egui_renderer
+                .update_buffers(&gfx.gpu.device, &gfx.gpu.queue, &mut enc, &jobs, &sd);
+        for (view, _) in &targets {
+            let mut pass = enc
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("frame"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color {
+                                r: 0.01,
+                                g: 0.01,
+                                b: 0.012,
+                                a: 1.0,
+                            }),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                })
+                .forget_lifetime();
+            if let (Some(a), Some(_)) = (&self.active, &traced) {
+                if let Some(px) = a.tracer.pixels() {
+                    gfx.presenter
+                        .draw(&gfx.gpu, &mut pass, px, (tw, th), (ww, wh));
+                }
+            }
+            gfx.egui_renderer.render(&mut pass, &jobs, &sd);
+        }
+        let mut readback = None;
+        if let Some((_, Some(tex))) = targets.last() {
+            let bpr = (ww * 4).div_ceil(256) * 256;
+            let buf = gfx.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("screenshot read-back"),
+                size: bpr as u64 * wh as u64,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
+            enc.copy_texture_to_buffer(
+                tex.as_image_copy(),
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &buf,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(bpr),
+                        rows_per_image: Some(wh),
+                    },
+                },
+                tex.size(),
+            );
+            readback = Some((buf, bpr));
+        }
+        gfx.gpu
+            .queue
+            .submit(extra.into_iter().chain([enc.finish()]));
+        if let Some(f) = frame {
+            gfx.window.pre_present_notify();
+            gfx.gpu.queue.present(f);
+        }
+        for id in &full.textures_delta.free {
+            gfx.egui_renderer.free_texture(id);
+        }
+        if let (Some(path), Some((buf, bpr))) = (shot, readback) {
+            let bgra = matches!(
+                gfx.config.format,
+                wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
+            );
+            match save_readback(&gfx.gpu, &buf, bpr, ww, wh, bgra, &path) {
+                Ok(()) => {
+                    println!("screenshot {}", path.display());
+                    self.error = None;
+                }
+                Err(e) => self.error = Some(e),
+            }
+        }
+        if self.active.is_some() {
+            self.frames += 1;
+        }
+        // Panel requests take effect from the next frame.
+        if req.open {
+            let p = PathBuf::from(self.settings.path.trim());
+            self.open(&p);
+        }
+        if req.frame {
+            self.handle_key(el, KeyCode::KeyF, true);
+            self.handle_key(el, KeyCode::KeyF, false);
+        }
+        if req.reset {
+            self.cam.reset();
+        }
+        if req.screenshot {
+            self.screenshot = Some(self.next_shot_path());
+        }
+        if let Some(a) = &self.active {
+            let root = self.settings.root as usize;
+            let n = a.scene.bvh.nodes[root];
+            if req.parent {
+                self.settings.root = a.parents[root];
+            }
+            if !n.is_leaf() && (req.child0 || req.child1) {
+                self.settings.root = n.first + req.child1 as u32;
+            }
+        }
+        self.rebuild_if_changed();
+        if let Some(n) = self.opts.frames {
+            if self.frames >= n && self.job.is_none() && self.script.is_empty() {
+                if let Some(p) = self.opts.screenshot.clone() {
+                    if self.frames == n {
+                        // One more frame that writes the screenshot.
+                        self.screenshot = Some(p);
+                        return;
+                    }
+                }
+                el.exit();
+            }
+        }
+    }
+}
+
+/// What the panel's settings ask the tracer for, at `w`×`h`.
+fn render_options(s: &Settings, cam: &FlyCamera, a: &Active, w: u32, h: u32) -> RenderOptions {
+    let mode = if s.brute { Mode::Brute } else { s.mode };
+    let mut o = RenderOptions::new(&a.scene, w, h, mode);
+    o.camera = cam.camera();
+    o.metric = s.metric;
+    o.climb_out = s.climb_out;
+    o.depth = s.boxes_depth;
+    o.brute_triangles = s.brute_triangles.clamp(1, a.stats.triangles as u32);
+    o.trace.root = s.root.min(a.stats.nodes as u32 - 1);
+    o.trace.push_to_origin = s.push_to_origin;
+    o
+}
+
+fn save_readback(
+    gpu: &Gpu,
+    buf: &wgpu::Buffer,
+    bpr: u32,
+    w: u32,
+    h: u32,
+    bgra: bool,
+    path: &Path,
+) -> Result<(), String> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    buf.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    gpu.device
+        .poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: None,
+        })
+        .map_err(|e| format!("screenshot: {e}"))?;
+    rx.recv()
+        .map_err(|_| "screenshot: read-back never completed".to_string())?
+        .map_err(|e| format!("screenshot: {e}"))?;
+    let data = buf
+        .get_mapped_range(..)
+        .map_err(|e| format!("screenshot: {e}"))?;
+    let mut img = oabvh_render::RgbaImage::new(w, h);
+    for y in 0..h {
+        let row = &data[(y * bpr) as usize..(y * bpr + w * 4) as usize];
+        for x in 0..w {
+            let p = &row[(x * 4) as usize..(x * 4 + 4) as usize];
+            let c = if bgra {
+                [p[2], p[1], p[0], 255]
+            } else {
+                [p[0], p[1], p[2], 255]
+            };
+            img.put_pixel(x, y, oabvh_render::image::Rgba(c));
+        }
+    }
+    drop(data);
+    buf.unmap();
+    oabvh_render::save_png(&img, path).map_err(|e| e.to_string())
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, el: &ActiveEventLoop) {
+        if self.gfx.is_some() {
+            return;
+        }
+        match self.init_gfx(el) {
+            Ok(g) => self.gfx = Some(g),
+            Err(e) => {
+                self.fatal = Some(e);
+                el.exit();
+            }
+        }
+    }
+
+    fn window_event(&mut self, el: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(gfx) = self.gfx.as_mut() else { return };
+        let consumed = gfx.egui_state.on_window_event(&gfx.window, &event).consumed;
+        let over_panel = gfx.egui_ctx.is_pointer_over_egui();
+        match event {
+            WindowEvent::CloseRequested => el.exit(),
+            WindowEvent::Resized(size) => {
+                if size.width > 0 && size.height > 0 {
+                    gfx.config.width = size.width;
+                    gfx.config.height = size.height;
+                    gfx.surface.configure(&gfx.gpu.device, &gfx.config);
+                }
+            }
+            WindowEvent::ScaleFactorChanged { .. } => {
+                let size = gfx.window.inner_size();
+                if size.width > 0 && size.height > 0 {
+                    gfx.config.width = size.width;
+                    gfx.config.height = size.height;
+                    gfx.surface.configure(&gfx.gpu.device, &gfx.config);
+                }
+            }
+            WindowEvent::DroppedFile(path) => self.open(&path),
+            WindowEvent::KeyboardInput { event, .. } => {
+                if let PhysicalKey::Code(code) = event.physical_key {
+                    let pressed = event.state == ElementState::Pressed;
+                    // Releases always count, so a key never sticks.
+                    if !consumed || !pressed {
+                        self.handle_key(el, code, pressed);
+                    }
+                }
+            }
+            WindowEvent::MouseInput { state, button, .. } => {
+                let down = state == ElementState::Pressed;
+                if down && over_panel {
+                    return;
+                }
+                match button {
+                    MouseButton::Left => self.mouse.look = down,
+                    MouseButton::Middle | MouseButton::Right => self.mouse.pan = down,
+                    _ => {}
+                }
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                if let Some((x, y)) = self.mouse.last {
+                    let (dx, dy) = ((position.x - x) as f32, (position.y - y) as f32);
+                    if self.mouse.look {
+                        self.cam.look(dx, dy);
+                    } else if self.mouse.pan {
+                        self.cam.pan(dx, dy);
+                    }
+                }
+                self.mouse.last = Some((position.x, position.y));
+            }
+            WindowEvent::MouseWheel { delta, .. } => {
+                if !over_panel {
+                    let steps = match delta {
+                        MouseScrollDelta::LineDelta(_, y) => y,
+                        MouseScrollDelta::PixelDelta(p) => p.y as f32 / 50.0,
+                    };
+                    self.cam.wheel(steps);
+                }
+            }
+            WindowEvent::RedrawRequested => self.redraw(el),
+            _ => {}
+        }
+    }
+
+    fn about_to_wait(&mut self, _el: &ActiveEventLoop) {
+        if let Some(g) = &self.gfx {
+            g.window.request_redraw();
+        }
+    }
+}
