@@ -60,6 +60,9 @@ struct ViewArgs {
     /// Window height in logical pixels
     #[arg(long, default_value_t = 720)]
     height: u32,
+    /// Traced pixels per window pixel (default 1; 0.5 on a software GPU such as lavapipe)
+    #[arg(long)]
+    resolution: Option<f32>,
 }
 
 fn cmd_view(a: ViewArgs) -> Result<(), String> {
@@ -84,6 +87,7 @@ fn cmd_view(a: ViewArgs) -> Result<(), String> {
         screenshot: a.screenshot,
         script: a.script,
         size: (a.width.clamp(64, 16384), a.height.clamp(64, 16384)),
+        resolution: a.resolution,
     })
 }
 
@@ -312,6 +316,7 @@ fn main() -> ExitCode {
             script: None,
             width: 1280,
             height: 720,
+            resolution: None,
         }),
     };
     match result {

@@ -102,10 +102,10 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
     Ok(Vec3::from(v))
 }
 
-/// The camera: a preset (framing the traced subtree's hull, so a subtree fills the view)
+/// The camera: a preset (framing the traced subtree's triangles, so a subtree fills the view)
 /// unless --eye / --target say otherwise.
 fn camera(a: &RenderArgs, scene: &Scene, root: u32) -> Result<Camera, String> {
-    let framed = scene.bvh.hulls.as_obb(root as usize).aabb();
+    let framed = scene.subtree_bounds(root);
     let b = &framed;
     let preset = match a.camera.as_str() {
         "primary" => Camera::primary(b),

@@ -24,6 +24,25 @@ impl Scene {
         Self::from_parts(bvh, mesh_triangles)
     }
 
+    /// The bounding box of node `node`'s triangles (the mesh's for the root): what camera
+    /// presets frame when one subtree is traced.
+    pub fn subtree_bounds(&self, node: u32) -> oabvh::Aabb {
+        if node == 0 {
+            return self.bvh.bounds;
+        }
+        let mut b = oabvh::Aabb::EMPTY;
+        for p in self.bvh.subtree_prims(node) {
+            for v in &self.mesh_triangles[p as usize] {
+                b.grow(*v);
+            }
+        }
+        if b.is_empty() {
+            self.bvh.bounds
+        } else {
+            b
+        }
+    }
+
     /// Prepares a hierarchy alone (its stored triangles give the mesh order back).
     pub fn from_bvh(bvh: Bvh) -> Self {
         let mut tris = vec![[Vec3::ZERO; 3]; bvh.triangles.len()];

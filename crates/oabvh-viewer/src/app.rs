@@ -56,6 +56,18 @@ struct Gfx {
     egui_renderer: egui_wgpu::Renderer,
 }
 
+impl Gfx {
+    /// Follows the window's size (a minimised window keeps the old configuration).
+    fn reconfigure(&mut self) {
+        let size = self.window.inner_size();
+        if size.width > 0 && size.height > 0 {
+            self.config.width = size.width;
+            self.config.height = size.height;
+            self.surface.configure(&self.gpu.device, &self.config);
+        }
+    }
+}
+
 /// The mesh being shown, its hierarchy and its GPU buffers.
 struct Active {
     scene: Scene,
@@ -191,7 +203,9 @@ impl App {
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let surface = instance
             .create_surface(window.clone())
-            .map_err(|e| format!("cannot draw into the window: {e}"))?;
+            .map_err(|e| {
+                format!("no GPU adapter can draw into the window ({e}); `oabvh render` makes the same images on the CPU")
+            })?;
         let gpu = Gpu::with_instance(&instance, Some(&surface)).map_err(|e| {
             format!("{e}. The viewer needs a GPU adapter; `oabvh render` makes the same images on the CPU")
         })?;
@@ -222,6 +236,9 @@ impl App {
         // Software adapters trace at half resolution by default to stay interactive.
         if gpu.info.device_type == wgpu::DeviceType::Cpu {
             self.settings.resolution = 0.5;
+        }
+        if let Some(r) = self.opts.resolution {
+            self.settings.resolution = r.clamp(0.05, 1.0);
         }
         Ok(Gfx {
             window,
@@ -339,7 +356,7 @@ impl App {
                 match code {
                     KeyCode::KeyF => {
                         if let Some(a) = &self.active {
-                            let b = a.scene.bvh.hulls.as_obb(self.settings.root as usize).aabb();
+                            let b = a.scene.subtree_bounds(self.settings.root);
                             let speed = self.cam.speed;
                             self.cam = FlyCamera::framing(&b);
                             self.cam.speed = speed;
@@ -545,7 +562,7 @@ impl App {
             | wgpu::CurrentSurfaceTexture::Suboptimal(t) => Some(t),
             wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => None,
             wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Validation => {
-                gfx.surface.configure(&gfx.gpu.device, &gfx.config);
+                gfx.reconfigure();
                 None
             }
             wgpu::CurrentSurfaceTexture::Lost => {
@@ -798,21 +815,7 @@ impl ApplicationHandler for App {
         let over_panel = gfx.egui_ctx.is_pointer_over_egui();
         match event {
             WindowEvent::CloseRequested => el.exit(),
-            WindowEvent::Resized(size) => {
-                if size.width > 0 && size.height > 0 {
-                    gfx.config.width = size.width;
-                    gfx.config.height = size.height;
-                    gfx.surface.configure(&gfx.gpu.device, &gfx.config);
-                }
-            }
-            WindowEvent::ScaleFactorChanged { .. } => {
-                let size = gfx.window.inner_size();
-                if size.width > 0 && size.height > 0 {
-                    gfx.config.width = size.width;
-                    gfx.config.height = size.height;
-                    gfx.surface.configure(&gfx.gpu.device, &gfx.config);
-                }
-            }
+            WindowEvent::Resized(_) | WindowEvent::ScaleFactorChanged { .. } => gfx.reconfigure(),
             WindowEvent::DroppedFile(path) => self.open(&path),
             WindowEvent::KeyboardInput { event, .. } => {
                 if let PhysicalKey::Code(code) = event.physical_key {
@@ -845,14 +848,12 @@ impl ApplicationHandler for App {
                 }
                 self.mouse.last = Some((position.x, position.y));
             }
-            WindowEvent::MouseWheel { delta, .. } => {
-                if !over_panel {
-                    let steps = match delta {
-                        MouseScrollDelta::LineDelta(_, y) => y,
-                        MouseScrollDelta::PixelDelta(p) => p.y as f32 / 50.0,
-                    };
-                    self.cam.wheel(steps);
-                }
+            WindowEvent::MouseWheel { delta, .. } if !over_panel => {
+                let steps = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 50.0,
+                };
+                self.cam.wheel(steps);
             }
             WindowEvent::RedrawRequested => self.redraw(el),
             _ => {}

@@ -36,6 +36,9 @@ pub struct ViewerOptions {
     pub script: Option<PathBuf>,
     /// Window size in logical pixels.
     pub size: (u32, u32),
+    /// Traced pixels per window pixel along each axis (default 1, or 0.5 on a software
+    /// adapter such as lavapipe).
+    pub resolution: Option<f32>,
 }
 
 impl Default for ViewerOptions {
@@ -48,6 +51,7 @@ impl Default for ViewerOptions {
             screenshot: None,
             script: None,
             size: (1280, 720),
+            resolution: None,
         }
     }
 }
