@@ -37,10 +37,27 @@ pub fn run(opts: ViewerOptions) -> Result<(), String> {
     event_loop
         .run_app(&mut app)
         .map_err(|e| format!("window event loop: {e}"))?;
-    match app.fatal {
-        Some(e) => Err(e),
-        None => Ok(()),
+    if let Some(e) = app.fatal {
+        return Err(e);
     }
+    let (n, secs, trace_ms) = app.timed;
+    if (app.opts.frames.is_some() || app.opts.script.is_some()) && n > 0 {
+        let f = &app.figures;
+        println!(
+            "{}: {n} frames timed, window {}x{} traced at {}x{} on {}: {:.1} ms per frame ({:.2} FPS), trace {:.1} ms ({:.2} Mrays/s)",
+            f.name,
+            app.window_size.0,
+            app.window_size.1,
+            f.traced.0,
+            f.traced.1,
+            f.device,
+            secs * 1e3 / n as f64,
+            n as f64 / secs,
+            trace_ms / n as f64,
+            (f.traced.0 * f.traced.1) as f64 * n as f64 / (trace_ms * 1e3).max(1e-9),
+        );
+    }
+    Ok(())
 }
 
 /// Everything tied to the window and the device.
@@ -105,10 +122,14 @@ struct App {
     figures: Figures,
     last_frame: Instant,
     frames: u32,
+    /// Frames timed (after two warm-up frames with the scene ready), their seconds and
+    /// their trace milliseconds.
+    timed: (u32, f64, f64),
     wait_frames: u32,
     screenshot: Option<PathBuf>,
     shots: u32,
     show_panel: bool,
+    window_size: (u32, u32),
 }
 
 fn key_code(name: &str) -> Option<KeyCode> {
@@ -183,10 +204,12 @@ impl App {
             figures: Figures::default(),
             last_frame: Instant::now(),
             frames: 0,
+            timed: (0, 0.0, 0.0),
             wait_frames: 0,
             screenshot: None,
             shots: 0,
             show_panel: true,
+            window_size: (0, 0),
         }
     }
 
@@ -260,6 +283,11 @@ impl App {
             Ok(l) => l,
             Err(e) => {
                 self.error = Some(e);
+                // Back to what is shown, so a failed rebuild is not retried every frame.
+                if let Some(a) = &self.active {
+                    self.settings.hull = a.scene.bvh.hull_kind();
+                    self.settings.builder = a.builder;
+                }
                 self.ensure_some_scene();
                 return;
             }
@@ -301,10 +329,10 @@ impl App {
             }
             Err(e) => {
                 self.error = Some(e.to_string());
-                self.settings.hull = self
-                    .active
-                    .as_ref()
-                    .map_or(loaded.hull, |a| a.scene.bvh.hull_kind());
+                if let Some(a) = &self.active {
+                    self.settings.hull = a.scene.bvh.hull_kind();
+                    self.settings.builder = a.builder;
+                }
             }
         }
         self.ensure_some_scene();
@@ -448,6 +476,21 @@ impl App {
                         }),
                         "hull" => v.parse::<HullKind>().map(|h| self.settings.hull = h),
                         "builder" => v.parse::<Builder>().map(|b| self.settings.builder = b),
+                        "camera" => match (&self.active, v.as_str()) {
+                            (Some(a), "primary" | "inside") => {
+                                let b = &a.scene.bvh.bounds;
+                                let c = if v == "inside" {
+                                    oabvh::rays::Camera::inside(b)
+                                } else {
+                                    oabvh::rays::Camera::primary(b)
+                                };
+                                self.cam = FlyCamera::look_at(c.eye, c.target, self.cam.speed);
+                                Ok(())
+                            }
+                            _ => Err(format!(
+                                "script: camera '{v}' needs a mesh and primary or inside"
+                            )),
+                        },
                         _ => Err(format!("script: unknown setting '{k}'")),
                     };
                     if let Err(e) = r {
@@ -478,6 +521,7 @@ impl App {
         self.cam.advance(&self.move_input(), dt);
         let Some(gfx) = self.gfx.as_mut() else { return };
         let (ww, wh) = (gfx.config.width, gfx.config.height);
+        self.window_size = (ww, wh);
         let size = gfx.window.inner_size();
         if size.width == 0 || size.height == 0 {
             return; // minimised
@@ -696,6 +740,11 @@ impl App {
         }
         if self.active.is_some() {
             self.frames += 1;
+            if self.frames > 2 && self.job.is_none() {
+                self.timed.0 += 1;
+                self.timed.1 += dt as f64;
+                self.timed.2 += self.figures.trace_ms;
+            }
         }
         // Panel requests take effect from the next frame.
         if req.open {
