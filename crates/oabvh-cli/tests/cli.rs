@@ -225,15 +225,6 @@ fn bad_usage_exits_2() {
     assert_eq!(oabvh(&["frobnicate"]).status.code(), Some(2));
 }
 
-#[test]
-fn no_arguments_uses_the_embedded_mesh() {
-    let out = oabvh(&[]);
-    assert!(out.status.success());
-    assert!(String::from_utf8(out.stdout)
-        .unwrap()
-        .contains("992 triangles"));
-}
-
 fn png(path: &PathBuf) -> image::RgbaImage {
     image::open(path)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))

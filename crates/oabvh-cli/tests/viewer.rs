@@ -388,3 +388,76 @@ fn no_adapter_or_no_display_is_a_clear_error() {
         "{err}"
     );
 }
+
+/// With no arguments `oabvh` is the viewer: without a display the viewer's error, under
+/// Xvfb a window named "oabvh" that Esc closes.
+#[test]
+fn no_arguments_opens_the_viewer() {
+    let out = Command::new(env!("CARGO_BIN_EXE_oabvh"))
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot open a window"));
+    let Some(x) = xvfb() else { return };
+    if Command::new("xdotool").arg("version").output().is_err() {
+        skip("xdotool not available");
+        return;
+    }
+    let mut child = Command::new(env!("CARGO_BIN_EXE_oabvh"))
+        .env("DISPLAY", &x.display)
+        .env_remove("WAYLAND_DISPLAY")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let xdo = |args: &[&str]| {
+        let o = Command::new("xdotool")
+            .args(args)
+            .env("DISPLAY", &x.display)
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&o.stdout).trim().to_string()
+    };
+    let start = Instant::now();
+    let wid = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            let mut err = String::new();
+            use std::io::Read;
+            child
+                .stderr
+                .take()
+                .unwrap()
+                .read_to_string(&mut err)
+                .unwrap();
+            if err.contains("no GPU adapter") {
+                skip(&err);
+                return;
+            }
+            panic!("oabvh exited ({st}): {err}");
+        }
+        let w = xdo(&["search", "--name", "^oabvh$"]);
+        if let Some(w) = w.lines().next() {
+            break w.to_string();
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "no window");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    std::thread::sleep(Duration::from_millis(1500));
+    xdo(&["windowfocus", "--sync", &wid]);
+    std::thread::sleep(Duration::from_millis(300));
+    xdo(&["key", "Escape"]);
+    let t = Instant::now();
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            assert!(st.success(), "exit status {st}");
+            break;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "Esc did not close it"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
