@@ -1,5 +1,6 @@
-//! The `oabvh` command line (SPEC.md): build, trace and render hierarchies.
+//! The `oabvh` command line (SPEC.md): build, trace, render, view and bench hierarchies.
 
+mod bench;
 mod render;
 
 use clap::{Args, Parser, Subcommand};
@@ -36,6 +37,8 @@ enum Command {
     Render(render::RenderArgs),
     /// Open the interactive viewer (the default with no subcommand)
     View(ViewArgs),
+    /// Every builder × hull on each mesh: build time, SAH cost, tests and Mrays/s
+    Bench(bench::BenchArgs),
 }
 
 #[derive(Args)]
@@ -304,6 +307,7 @@ fn main() -> ExitCode {
         Some(Command::Trace(a)) => cmd_trace(a),
         Some(Command::Render(a)) => render::cmd_render(a),
         Some(Command::View(a)) => cmd_view(a),
+        Some(Command::Bench(a)) => bench::cmd_bench(a),
         None => cmd_view(ViewArgs {
             mesh: None,
             common: Common {

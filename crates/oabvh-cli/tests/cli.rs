@@ -368,3 +368,86 @@ fn render_gpu_matches_cpu() {
         "{same} of 16384 pixels agree"
     );
 }
+
+/// `bench --json` has the SPEC.md keys for every builder × hull and ray set, and its test
+/// counts are the library's own on the same rays.
+#[test]
+fn bench_json_has_the_spec_keys_and_true_counts() {
+    let out = oabvh(&[
+        "bench",
+        &teapot(),
+        "--json",
+        "--res",
+        "16",
+        "--threads",
+        "2",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let arr = v.as_array().unwrap();
+    assert_eq!(arr.len(), 6, "ploc, sah, reference × obb, aabb");
+    for e in arr {
+        for k in [
+            "mesh",
+            "triangles",
+            "builder",
+            "hull",
+            "build_ms",
+            "sah_cost",
+            "rays",
+        ] {
+            assert!(e.get(k).is_some(), "no {k} in {e}");
+        }
+        assert_eq!(e["triangles"], 992);
+        for set in ["primary", "inside", "diffuse"] {
+            let r = &e["rays"][set];
+            for k in [
+                "count",
+                "node_tests_per_ray",
+                "tri_tests_per_ray",
+                "mrays_per_s_1thread",
+                "mrays_per_s_all",
+            ] {
+                assert!(r[k].as_f64().is_some_and(|x| x > 0.0), "{set}.{k} in {e}");
+            }
+        }
+        assert_eq!(e["rays"]["primary"]["count"], 256);
+    }
+    let mesh = Mesh::load(teapot()).unwrap();
+    let bvh = oabvh::build(
+        &mesh,
+        &oabvh::BuildOptions::new(oabvh::Builder::Sah, oabvh::HullKind::Aabb),
+    )
+    .unwrap();
+    let rays = oabvh::rays::standard_rays("inside", &mesh, &bvh, 16).unwrap();
+    let mut c = Counters::default();
+    for r in &rays {
+        bvh.intersect_with(r, Default::default(), &mut c);
+    }
+    let e = arr
+        .iter()
+        .find(|e| e["builder"] == "sah" && e["hull"] == "aabb")
+        .unwrap();
+    assert_eq!(
+        e["rays"]["inside"]["node_tests_per_ray"].as_f64().unwrap(),
+        c.node_tests_per_ray()
+    );
+    assert_eq!(
+        e["rays"]["inside"]["tri_tests_per_ray"].as_f64().unwrap(),
+        c.tri_tests_per_ray()
+    );
+    // The table names every configuration.
+    let out = oabvh(&["bench", &teapot(), "--res", "8", "--builder", "ploc"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("ploc+obb") && text.contains("ploc+aabb") && !text.contains("sah+"),
+        "{text}"
+    );
+    let out = oabvh(&["bench", "/nonexistent.obj"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent.obj"));
+}

@@ -1,0 +1,186 @@
+//! `oabvh bench`: every builder × hull on each mesh — build time, SAH cost, and on the
+//! SPEC.md ray sets the tests per ray and the rate on one thread and on all threads.
+
+use crate::{load_mesh, set_threads};
+use clap::Args;
+use oabvh::rays::{standard_rays, RAY_SETS};
+use oabvh::traverse::{Counters, TraceOptions};
+use oabvh::{build, BuildOptions, Builder, Bvh, HullKind, Ray};
+use rayon::prelude::*;
+use serde_json::{json, Map, Value};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `oabvh bench`.
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Mesh files (.obj or .ply)
+    #[arg(required = true)]
+    meshes: Vec<PathBuf>,
+    /// Print one JSON array (SPEC.md) instead of the table
+    #[arg(long)]
+    json: bool,
+    /// Camera resolution of the ray sets (SPEC.md: 512)
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    res: u32,
+    /// Only this builder (default: ploc, sah, and reference where the mesh is small enough)
+    #[arg(long)]
+    builder: Option<Builder>,
+    /// Only this hull (default: both)
+    #[arg(long)]
+    hull: Option<HullKind>,
+    /// Builds per configuration; the median time is reported
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=50))]
+    builds: u32,
+    /// Worker threads for "all threads" figures and builds (default: all cores)
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    threads: Option<u32>,
+}
+
+struct SetResult {
+    count: usize,
+    counters: Counters,
+    mrays_1: f64,
+    mrays_all: f64,
+}
+
+/// The best rate of repeated passes (at least one, and at least a quarter second in all),
+/// so short sets on a noisy machine still give a stable figure.
+fn best_rate(rays: usize, mut pass: impl FnMut()) -> f64 {
+    let start = Instant::now();
+    let mut best = f64::INFINITY;
+    loop {
+        let t = Instant::now();
+        pass();
+        best = best.min(t.elapsed().as_secs_f64());
+        if start.elapsed().as_secs_f64() > 0.25 {
+            break;
+        }
+    }
+    rays as f64 / best.max(1e-9) / 1e6
+}
+
+fn trace_set(bvh: &Bvh, rays: &[Ray]) -> SetResult {
+    // Counted once; timed without counters, as a user would trace.
+    let mut counters = Counters::default();
+    for r in rays {
+        bvh.intersect_with(r, TraceOptions::default(), &mut counters);
+    }
+    let mrays_1 = best_rate(rays.len(), || {
+        for r in rays {
+            std::hint::black_box(bvh.intersect(r));
+        }
+    });
+    let mrays_all = best_rate(rays.len(), || {
+        let hits = rays
+            .par_iter()
+            .filter(|r| bvh.intersect(r).is_some())
+            .count();
+        std::hint::black_box(hits);
+    });
+    SetResult {
+        count: rays.len(),
+        counters,
+        mrays_1,
+        mrays_all,
+    }
+}
+
+/// Runs `oabvh bench`.
+pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
+    let threads = set_threads(a.threads)?;
+    let mut out = Vec::new();
+    if !a.json {
+        println!(
+            "SPEC.md ray sets at {0}x{0}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
+            a.res
+        );
+        println!();
+        println!("| mesh | triangles | builder+hull | build ms | SAH cost | set | rays | node tests | tri tests | Mrays/s 1 thread | Mrays/s {threads} threads |");
+        println!("|---|---:|---|---:|---:|---|---:|---:|---:|---:|---:|");
+    }
+    for path in &a.meshes {
+        let mesh = load_mesh(path)?;
+        let name = path.display().to_string();
+        let builders: Vec<Builder> = match a.builder {
+            Some(b) => vec![b],
+            None => vec![Builder::Ploc, Builder::Sah, Builder::Reference],
+        };
+        let hulls: Vec<HullKind> = match a.hull {
+            Some(h) => vec![h],
+            None => vec![HullKind::Obb, HullKind::Aabb],
+        };
+        let mut sets: Option<Vec<(&str, Vec<Ray>)>> = None;
+        for &builder in &builders {
+            for &hull in &hulls {
+                let opts = BuildOptions::new(builder, hull);
+                if builder == Builder::Reference
+                    && a.builder.is_none()
+                    && mesh.triangles.len() > opts.reference_max_triangles
+                {
+                    continue;
+                }
+                let mut times = Vec::new();
+                let mut bvh = None;
+                for _ in 0..a.builds {
+                    let t = Instant::now();
+                    bvh = Some(build(&mesh, &opts).map_err(|e| format!("{name}: {e}"))?);
+                    times.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+                times.sort_by(f64::total_cmp);
+                let build_ms = times[times.len() / 2];
+                let bvh = bvh.expect("at least one build");
+                let stats = bvh.stats();
+                // The ray sets are exact (hits equal brute force), so they are made once
+                // per mesh, with the first hierarchy.
+                let sets = sets.get_or_insert_with(|| {
+                    RAY_SETS
+                        .iter()
+                        .map(|&s| (s, standard_rays(s, &mesh, &bvh, a.res).expect("known set")))
+                        .collect()
+                });
+                let mut rays = Map::new();
+                for (set, rs) in sets.iter() {
+                    let r = trace_set(&bvh, rs);
+                    let (nt, tt) = (
+                        r.counters.node_tests_per_ray(),
+                        r.counters.tri_tests_per_ray(),
+                    );
+                    if !a.json {
+                        println!(
+                            "| {name} | {} | {builder}+{hull} | {build_ms:.1} | {:.2} | {set} | {} | {nt:.2} | {tt:.2} | {:.2} | {:.2} |",
+                            stats.triangles, stats.sah_cost, r.count, r.mrays_1, r.mrays_all
+                        );
+                    }
+                    rays.insert(
+                        set.to_string(),
+                        json!({
+                            "count": r.count,
+                            "node_tests_per_ray": nt,
+                            "tri_tests_per_ray": tt,
+                            "mrays_per_s_1thread": r.mrays_1,
+                            "mrays_per_s_all": r.mrays_all,
+                        }),
+                    );
+                }
+                out.push(json!({
+                    "mesh": name,
+                    "triangles": stats.triangles,
+                    "nodes": stats.nodes,
+                    "depth": stats.depth,
+                    "builder": builder.name(),
+                    "hull": hull.name(),
+                    "build_ms": build_ms,
+                    "sah_cost": stats.sah_cost,
+                    "threads": threads,
+                    "res": a.res,
+                    "rays": Value::Object(rays),
+                }));
+            }
+        }
+    }
+    if a.json {
+        println!("{}", Value::Array(out));
+    }
+    Ok(())
+}
