@@ -1,0 +1,343 @@
+//! oabvh against Embree 3 and obvhs on the same meshes and the same rays.
+//!
+//! `cargo run --release -- [--res N] [--chart FILE.png] MESH…` (in `bench/peers`; see its
+//! README for the packages it needs). For each mesh: the SPEC.md ray sets (`primary`,
+//! `inside`, `diffuse`) at N×N; every tracer builds (all threads, timed) and traces every
+//! ray closest-hit on one thread (timed, best of passes filling a quarter second); every
+//! tracer's hits are checked against oabvh's, which equal brute force exactly. One
+//! Markdown table on stdout, and a bar chart of the `diffuse` rates as PNG.
+
+use oabvh::rays::{standard_rays, RAY_SETS};
+use oabvh::{build, BuildOptions, Builder, HullKind, Mesh, Ray};
+use std::time::{Duration, Instant};
+
+/// A built tracer: answers closest-hit queries as (triangle, t).
+trait Tracer {
+    fn closest(&self, ray: &Ray) -> Option<(u32, f32)>;
+}
+
+struct Oabvh(oabvh::Bvh);
+
+impl Tracer for Oabvh {
+    fn closest(&self, r: &Ray) -> Option<(u32, f32)> {
+        self.0.intersect(r).map(|h| (h.prim, h.t))
+    }
+}
+
+struct Embree {
+    scene: embree3::Scene<'static>,
+}
+
+impl Tracer for Embree {
+    fn closest(&self, r: &Ray) -> Option<(u32, f32)> {
+        let mut ctx = embree3::IntersectContext::coherent();
+        let mut rh = embree3::RayHit::from(embree3::Ray::segment(
+            r.origin.to_array(),
+            r.dir.to_array(),
+            r.tmin,
+            r.tmax,
+        ));
+        self.scene.intersect(&mut ctx, &mut rh);
+        rh.hit.is_valid().then_some((rh.hit.primID, rh.ray.tfar))
+    }
+}
+
+fn embree(device: &embree3::Device, mesh: &Mesh, quality: embree3::BuildQuality) -> Embree {
+    let mut scene = device.create_scene().expect("embree scene");
+    scene.set_build_quality(quality);
+    let mut g = device
+        .create_geometry(embree3::GeometryKind::TRIANGLE)
+        .expect("embree geometry");
+    let nv = mesh.positions.len();
+    g.set_new_buffer::<[f32; 3]>(
+        embree3::BufferUsage::VERTEX,
+        0,
+        embree3::Format::FLOAT3,
+        12,
+        nv,
+    )
+    .expect("vertex buffer")
+    .copy_from_slice(&mesh.positions.iter().map(|p| p.to_array()).collect::<Vec<_>>());
+    g.set_new_buffer::<[u32; 3]>(
+        embree3::BufferUsage::INDEX,
+        0,
+        embree3::Format::UINT3,
+        12,
+        mesh.triangles.len(),
+    )
+    .expect("index buffer")
+    .copy_from_slice(&mesh.triangles);
+    g.set_build_quality(quality);
+    let g = g.commit();
+    scene.attach_geometry(&g);
+    scene.commit();
+    Embree { scene }
+}
+
+struct Obvhs {
+    tris: Vec<obvhs::triangle::Triangle>,
+    kind: ObvhsKind,
+}
+
+enum ObvhsKind {
+    Bvh2(obvhs::bvh2::Bvh2),
+    Cw(obvhs::cwbvh::CwBvh),
+}
+
+impl Tracer for Obvhs {
+    fn closest(&self, r: &Ray) -> Option<(u32, f32)> {
+        let v = |x: oabvh::glam::Vec3| glam34::Vec3A::new(x.x, x.y, x.z);
+        let ray = obvhs::ray::Ray::new(v(r.origin), v(r.dir), r.tmin, r.tmax);
+        let mut hit = obvhs::ray::RayHit::none();
+        let found = match &self.kind {
+            ObvhsKind::Bvh2(b) => b.ray_traverse(ray, &mut hit, |ray, id| {
+                self.tris[b.primitive_indices[id] as usize].intersect(ray)
+            }),
+            ObvhsKind::Cw(b) => b.ray_traverse(ray, &mut hit, |ray, id| {
+                self.tris[b.primitive_indices[id] as usize].intersect(ray)
+            }),
+        };
+        if !found {
+            return None;
+        }
+        // The hit names a slot of primitive_indices, as the callback's id does.
+        let prim = match &self.kind {
+            ObvhsKind::Bvh2(b) => b.primitive_indices[hit.primitive_id as usize],
+            ObvhsKind::Cw(b) => b.primitive_indices[hit.primitive_id as usize],
+        };
+        Some((prim, hit.t))
+    }
+}
+
+fn obvhs_tris(mesh: &Mesh) -> Vec<obvhs::triangle::Triangle> {
+    let v = |x: oabvh::glam::Vec3| glam34::Vec3A::new(x.x, x.y, x.z);
+    (0..mesh.triangles.len())
+        .map(|i| {
+            let [a, b, c] = mesh.triangle(i);
+            obvhs::triangle::Triangle {
+                v0: v(a),
+                v1: v(b),
+                v2: v(c),
+            }
+        })
+        .collect()
+}
+
+/// Rays per second (millions) of the best of repeated single-thread passes.
+fn rate(t: &dyn Tracer, rays: &[Ray]) -> f64 {
+    let start = Instant::now();
+    let mut best = f64::INFINITY;
+    loop {
+        let s = Instant::now();
+        let mut hits = 0u32;
+        for r in rays {
+            hits += t.closest(r).is_some() as u32;
+        }
+        std::hint::black_box(hits);
+        best = best.min(s.elapsed().as_secs_f64());
+        if start.elapsed() > Duration::from_millis(250) {
+            break;
+        }
+    }
+    rays.len() as f64 / best / 1e6
+}
+
+/// Share of rays where a tracer agrees with oabvh: same triangle, or (ties at shared
+/// edges, several triangles at one distance) a distance within 1e-4 relative.
+fn agreement(t: &dyn Tracer, truth: &[Option<(u32, f32)>], rays: &[Ray]) -> f64 {
+    let same = rays
+        .iter()
+        .zip(truth)
+        .filter(|(r, want)| match (t.closest(r), want) {
+            (None, None) => true,
+            (Some((p, a)), Some((q, b))) => p == *q || (a - b).abs() <= 1e-4 * b.abs().max(1e-6),
+            _ => false,
+        })
+        .count();
+    same as f64 / rays.len().max(1) as f64
+}
+
+struct Row {
+    mesh: String,
+    tracer: String,
+    mrays: Vec<f64>,
+}
+
+fn chart(rows: &[Row], path: &str) -> Result<(), String> {
+    use plotters::prelude::*;
+    let font = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"]
+        .iter()
+        .find_map(|p| std::fs::read(p).ok())
+        .ok_or("no DejaVuSans.ttf (install fonts-dejavu-core) for the chart's text")?;
+    plotters::style::register_font("sans-serif", FontStyle::Normal, Box::leak(font.into_boxed_slice()))
+        .map_err(|_| "the chart's font does not load".to_string())?;
+    let meshes: Vec<&str> = {
+        let mut v: Vec<&str> = rows.iter().map(|r| r.mesh.as_str()).collect();
+        v.dedup();
+        v
+    };
+    let tracers: Vec<&str> = {
+        let mut v: Vec<&str> = Vec::new();
+        for r in rows {
+            if !v.contains(&r.tracer.as_str()) {
+                v.push(&r.tracer);
+            }
+        }
+        v
+    };
+    let diffuse = RAY_SETS.iter().position(|s| *s == "diffuse").unwrap();
+    let top = rows.iter().map(|r| r.mrays[diffuse]).fold(0.0, f64::max) * 1.15;
+    let root = BitMapBackend::new(path, (1200, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let n = tracers.len() as f64;
+    let mut c = ChartBuilder::on(&root)
+        .caption("diffuse rays, Mrays/s on one thread (higher is better)", ("sans-serif", 24))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(-0.5..meshes.len() as f64 - 0.5, 0.0..top)
+        .map_err(|e| e.to_string())?;
+    c.configure_mesh()
+        .disable_x_mesh()
+        .x_labels(meshes.len())
+        .x_label_formatter(&|x| {
+            let i = x.round();
+            if (x - i).abs() > 0.01 || i < 0.0 {
+                return String::new();
+            }
+            meshes.get(i as usize).map(|m| m.to_string()).unwrap_or_default()
+        })
+        .y_desc("Mrays/s")
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (k, t) in tracers.iter().enumerate() {
+        let colour = Palette99::pick(k).to_rgba();
+        let bars: Vec<Rectangle<(f64, f64)>> = meshes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, m)| {
+                let r = rows.iter().find(|r| r.mesh == *m && r.tracer == *t)?;
+                let x0 = i as f64 - 0.45 + 0.9 * k as f64 / n;
+                let x1 = x0 + 0.9 / n * 0.9;
+                Some(Rectangle::new([(x0, 0.0), (x1, r.mrays[diffuse])], colour.filled()))
+            })
+            .collect();
+        c.draw_series(bars)
+            .map_err(|e| e.to_string())?
+            .label(*t)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], colour.filled()));
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
+}
+
+fn main() {
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let mut take = |flag: &str| -> Option<String> {
+        let i = args.iter().position(|a| a == flag)?;
+        let v = args.get(i + 1).cloned();
+        args.drain(i..(i + 2).min(args.len()));
+        v
+    };
+    let res: u32 = take("--res").map_or(512, |s| s.parse().expect("--res N"));
+    let chart_path = take("--chart").unwrap_or_else(|| "peers.png".into());
+    if args.is_empty() {
+        eprintln!("usage: oabvh-peers [--res N] [--chart FILE.png] MESH…");
+        std::process::exit(2);
+    }
+    let device = embree3::Device::new().expect("embree device");
+    let mut rows = Vec::new();
+    let mut failed = false;
+    println!(
+        "SPEC.md ray sets at {res}x{res}; builds on all {} threads; tracing on one thread.\n",
+        rayon::current_num_threads()
+    );
+    println!("| mesh | tracer | build ms | primary Mrays/s | inside Mrays/s | diffuse Mrays/s | hits agreeing |");
+    println!("|---|---|---:|---:|---:|---:|---:|");
+    for path in &args {
+        let mesh = Mesh::load(path).unwrap_or_else(|e| panic!("{e}"));
+        let name = std::path::Path::new(path)
+            .file_stem()
+            .unwrap()
+            .to_string_lossy()
+            .to_string();
+        let base = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
+        let sets: Vec<Vec<Ray>> = RAY_SETS
+            .iter()
+            .map(|s| standard_rays(s, &mesh, &base, res).unwrap())
+            .collect();
+        let all: Vec<Ray> = sets.iter().flatten().copied().collect();
+        let truth: Vec<Option<(u32, f32)>> =
+            all.iter().map(|r| base.intersect(r).map(|h| (h.prim, h.t))).collect();
+        type Make<'a> = Box<dyn Fn() -> Box<dyn Tracer> + 'a>;
+        let oab = |b: Builder, h: HullKind| -> Make {
+            let m = &mesh;
+            Box::new(move || Box::new(Oabvh(build(m, &BuildOptions::new(b, h)).unwrap())))
+        };
+        let emb = |q: embree3::BuildQuality| -> Make {
+            let (m, d) = (&mesh, &device);
+            Box::new(move || Box::new(embree(d, m, q)))
+        };
+        let obv = |cw: bool, p: obvhs::BvhBuildParams| -> Make {
+            let m = &mesh;
+            Box::new(move || {
+                let tris = obvhs_tris(m);
+                let mut t = Duration::ZERO;
+                let kind = if cw {
+                    ObvhsKind::Cw(obvhs::cwbvh::builder::build_cwbvh_from_tris(&tris, p, &mut t))
+                } else {
+                    ObvhsKind::Bvh2(obvhs::bvh2::builder::build_bvh2_from_tris(&tris, p, &mut t))
+                };
+                Box::new(Obvhs { tris, kind })
+            })
+        };
+        let tracers: Vec<(&str, Make)> = vec![
+            ("oabvh ploc+obb", oab(Builder::Ploc, HullKind::Obb)),
+            ("oabvh sah+aabb", oab(Builder::Sah, HullKind::Aabb)),
+            ("oabvh sah+obb", oab(Builder::Sah, HullKind::Obb)),
+            ("embree low", emb(embree3::BuildQuality::LOW)),
+            ("embree medium", emb(embree3::BuildQuality::MEDIUM)),
+            ("embree high", emb(embree3::BuildQuality::HIGH)),
+            ("obvhs bvh2 fast", obv(false, obvhs::BvhBuildParams::fast_build())),
+            ("obvhs cwbvh fast", obv(true, obvhs::BvhBuildParams::fast_build())),
+            ("obvhs cwbvh medium", obv(true, obvhs::BvhBuildParams::medium_build())),
+        ];
+        for (label, make) in tracers {
+            let t = Instant::now();
+            let tracer = make();
+            let build_ms = t.elapsed().as_secs_f64() * 1e3;
+            let mrays: Vec<f64> = sets.iter().map(|s| rate(tracer.as_ref(), s)).collect();
+            let agree = agreement(tracer.as_ref(), &truth, &all);
+            if agree < 0.999 {
+                failed = true;
+            }
+            println!(
+                "| {name} | {label} | {build_ms:.1} | {:.2} | {:.2} | {:.2} | {:.3} % |",
+                mrays[0],
+                mrays[1],
+                mrays[2],
+                agree * 100.0
+            );
+            rows.push(Row {
+                mesh: name.clone(),
+                tracer: label.to_string(),
+                mrays,
+            });
+        }
+    }
+    match chart(&rows, &chart_path) {
+        Ok(()) => eprintln!("chart: {chart_path}"),
+        Err(e) => eprintln!("no chart: {e}"),
+    }
+    if failed {
+        eprintln!("some tracer agrees with oabvh (= brute force) on fewer than 99.9 % of rays");
+        std::process::exit(1);
+    }
+}
