@@ -27,21 +27,30 @@ fn hull_tests(c: &mut Criterion) {
     g.throughput(Throughput::Elements(4096));
     for hull in [HullKind::Aabb, HullKind::Obb] {
         let (bvh, rays) = sample(&mesh, hull);
+        // Ray i meets a scattered hull; the pairs are fixed up front so that only the
+        // tests are timed.
         let n = bvh.nodes.len();
-        g.bench_function(hull.name(), |b| {
-            b.iter(|| {
-                let mut hits = 0u32;
-                for (i, r) in rays.iter().enumerate() {
-                    let k = (i * 7919) % n;
-                    let t = match &bvh.hulls {
-                        Hulls::Aabb(h) => h[k].intersect(r, f32::INFINITY),
-                        Hulls::Obb(h) => h[k].intersect(r, f32::INFINITY),
-                    };
-                    hits += t.is_some() as u32;
-                }
-                black_box(hits)
-            })
-        });
+        let pairs: Vec<(usize, usize)> = (0..rays.len()).map(|i| (i, (i * 7919) % n)).collect();
+        match &bvh.hulls {
+            Hulls::Aabb(h) => g.bench_function(hull.name(), |b| {
+                b.iter(|| {
+                    let mut hits = 0u32;
+                    for &(i, k) in &pairs {
+                        hits += h[k].intersect(&rays[i], f32::INFINITY).is_some() as u32;
+                    }
+                    black_box(hits)
+                })
+            }),
+            Hulls::Obb(h) => g.bench_function(hull.name(), |b| {
+                b.iter(|| {
+                    let mut hits = 0u32;
+                    for &(i, k) in &pairs {
+                        hits += h[k].intersect(&rays[i], f32::INFINITY).is_some() as u32;
+                    }
+                    black_box(hits)
+                })
+            }),
+        };
     }
     g.finish();
 }
@@ -52,12 +61,14 @@ fn triangle_test(c: &mut Criterion) {
     let tris = &bvh.triangles;
     let mut g = c.benchmark_group("triangle test");
     g.throughput(Throughput::Elements(rays.len() as u64));
+    let pairs: Vec<(usize, usize)> = (0..rays.len())
+        .map(|i| (i, (i * 7919) % tris.len()))
+        .collect();
     g.bench_function("watertight", |b| {
         b.iter(|| {
             let mut hits = 0u32;
-            for (i, r) in rays.iter().enumerate() {
-                let t = &tris[(i * 7919) % tris.len()];
-                hits += intersect_triangle(r, t, f32::INFINITY).is_some() as u32;
+            for &(i, k) in &pairs {
+                hits += intersect_triangle(&rays[i], &tris[k], f32::INFINITY).is_some() as u32;
             }
             black_box(hits)
         })
