@@ -57,7 +57,13 @@ fn embree(device: &embree3::Device, mesh: &Mesh, quality: embree3::BuildQuality)
         nv,
     )
     .expect("vertex buffer")
-    .copy_from_slice(&mesh.positions.iter().map(|p| p.to_array()).collect::<Vec<_>>());
+    .copy_from_slice(
+        &mesh
+            .positions
+            .iter()
+            .map(|p| p.to_array())
+            .collect::<Vec<_>>(),
+    );
     g.set_new_buffer::<[u32; 3]>(
         embree3::BufferUsage::INDEX,
         0,
@@ -169,8 +175,12 @@ fn chart(rows: &[Row], path: &str) -> Result<(), String> {
         .iter()
         .find_map(|p| std::fs::read(p).ok())
         .ok_or("no DejaVuSans.ttf (install fonts-dejavu-core) for the chart's text")?;
-    plotters::style::register_font("sans-serif", FontStyle::Normal, Box::leak(font.into_boxed_slice()))
-        .map_err(|_| "the chart's font does not load".to_string())?;
+    plotters::style::register_font(
+        "sans-serif",
+        FontStyle::Normal,
+        Box::leak(font.into_boxed_slice()),
+    )
+    .map_err(|_| "the chart's font does not load".to_string())?;
     let meshes: Vec<&str> = {
         let mut v: Vec<&str> = rows.iter().map(|r| r.mesh.as_str()).collect();
         v.dedup();
@@ -191,7 +201,10 @@ fn chart(rows: &[Row], path: &str) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let n = tracers.len() as f64;
     let mut c = ChartBuilder::on(&root)
-        .caption("diffuse rays, Mrays/s on one thread (higher is better)", ("sans-serif", 24))
+        .caption(
+            "diffuse rays, Mrays/s on one thread (higher is better)",
+            ("sans-serif", 24),
+        )
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
@@ -205,7 +218,10 @@ fn chart(rows: &[Row], path: &str) -> Result<(), String> {
             if (x - i).abs() > 0.01 || i < 0.0 {
                 return String::new();
             }
-            meshes.get(i as usize).map(|m| m.to_string()).unwrap_or_default()
+            meshes
+                .get(i as usize)
+                .map(|m| m.to_string())
+                .unwrap_or_default()
         })
         .y_desc("Mrays/s")
         .label_style(("sans-serif", 16))
@@ -220,7 +236,10 @@ fn chart(rows: &[Row], path: &str) -> Result<(), String> {
                 let r = rows.iter().find(|r| r.mesh == *m && r.tracer == *t)?;
                 let x0 = i as f64 - 0.45 + 0.9 * k as f64 / n;
                 let x1 = x0 + 0.9 / n * 0.9;
-                Some(Rectangle::new([(x0, 0.0), (x1, r.mrays[diffuse])], colour.filled()))
+                Some(Rectangle::new(
+                    [(x0, 0.0), (x1, r.mrays[diffuse])],
+                    colour.filled(),
+                ))
             })
             .collect();
         c.draw_series(bars)
@@ -274,8 +293,10 @@ fn main() {
             .map(|s| standard_rays(s, &mesh, &base, res).unwrap())
             .collect();
         let all: Vec<Ray> = sets.iter().flatten().copied().collect();
-        let truth: Vec<Option<(u32, f32)>> =
-            all.iter().map(|r| base.intersect(r).map(|h| (h.prim, h.t))).collect();
+        let truth: Vec<Option<(u32, f32)>> = all
+            .iter()
+            .map(|r| base.intersect(r).map(|h| (h.prim, h.t)))
+            .collect();
         type Make<'a> = Box<dyn Fn() -> Box<dyn Tracer> + 'a>;
         let oab = |b: Builder, h: HullKind| -> Make {
             let m = &mesh;
@@ -291,7 +312,9 @@ fn main() {
                 let tris = obvhs_tris(m);
                 let mut t = Duration::ZERO;
                 let kind = if cw {
-                    ObvhsKind::Cw(obvhs::cwbvh::builder::build_cwbvh_from_tris(&tris, p, &mut t))
+                    ObvhsKind::Cw(obvhs::cwbvh::builder::build_cwbvh_from_tris(
+                        &tris, p, &mut t,
+                    ))
                 } else {
                     ObvhsKind::Bvh2(obvhs::bvh2::builder::build_bvh2_from_tris(&tris, p, &mut t))
                 };
@@ -305,9 +328,18 @@ fn main() {
             ("embree low", emb(embree3::BuildQuality::LOW)),
             ("embree medium", emb(embree3::BuildQuality::MEDIUM)),
             ("embree high", emb(embree3::BuildQuality::HIGH)),
-            ("obvhs bvh2 fast", obv(false, obvhs::BvhBuildParams::fast_build())),
-            ("obvhs cwbvh fast", obv(true, obvhs::BvhBuildParams::fast_build())),
-            ("obvhs cwbvh medium", obv(true, obvhs::BvhBuildParams::medium_build())),
+            (
+                "obvhs bvh2 fast",
+                obv(false, obvhs::BvhBuildParams::fast_build()),
+            ),
+            (
+                "obvhs cwbvh fast",
+                obv(true, obvhs::BvhBuildParams::fast_build()),
+            ),
+            (
+                "obvhs cwbvh medium",
+                obv(true, obvhs::BvhBuildParams::medium_build()),
+            ),
         ];
         for (label, make) in tracers {
             let t = Instant::now();
