@@ -21,6 +21,7 @@ fn skip(why: &str) {
 struct Xvfb {
     child: Child,
     display: String,
+    _turn: std::sync::MutexGuard<'static, ()>,
 }
 
 impl Drop for Xvfb {
@@ -30,7 +31,12 @@ impl Drop for Xvfb {
     }
 }
 
+/// One viewer at a time: each renders on the same two CPU cores through lavapipe, and
+/// six at once make frames seconds long.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn xvfb() -> Option<Xvfb> {
+    let turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // -displayfd lets the server pick a free display and tell us which.
     let mut child = match Command::new("Xvfb")
         .args([
@@ -61,6 +67,7 @@ fn xvfb() -> Option<Xvfb> {
     Some(Xvfb {
         child,
         display: format!(":{n}"),
+        _turn: turn,
     })
 }
 
@@ -301,6 +308,10 @@ fn real_keys_resizing_and_scaling() {
             .env("DISPLAY", &x.display)
             .output()
             .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        if !e.trim().is_empty() {
+            eprintln!("xdotool {args:?}: {e}");
+        }
         String::from_utf8_lossy(&o.stdout).trim().to_string()
     };
     let wid = xdo(&["search", "--name", "^oabvh$"]);
@@ -308,8 +319,10 @@ fn real_keys_resizing_and_scaling() {
     xdo(&["windowfocus", "--sync", &wid]);
     // Let the viewer see the focus change before the key arrives.
     std::thread::sleep(Duration::from_millis(300));
+    // Held for seconds: events reach the viewer between frames, and a loaded machine
+    // may take over a second per frame on lavapipe.
     xdo(&["keydown", "w"]);
-    std::thread::sleep(Duration::from_millis(500));
+    std::thread::sleep(Duration::from_millis(4000));
     xdo(&["keyup", "w"]);
     std::thread::sleep(Duration::from_millis(300));
     xdo(&["key", "F12"]);
@@ -460,4 +473,38 @@ fn no_arguments_opens_the_viewer() {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+/// A bad file on the command line: the error on stderr and in the panel, the embedded
+/// teapot shown instead.
+#[test]
+fn a_bad_first_file_falls_back_to_the_teapot() {
+    let Some(x) = xvfb() else { return };
+    let bad = tmp("first-bad.obj");
+    std::fs::write(&bad, "v 0 0 0\nf 1 2 3\n").unwrap();
+    let shot = tmp("first-bad.png");
+    let (b, s) = (bad.display().to_string(), shot.display().to_string());
+    let Some(out) = run(
+        &x,
+        &[
+            &b,
+            "--frames",
+            "3",
+            "--screenshot",
+            &s,
+            "--resolution",
+            "0.5",
+        ],
+    ) else {
+        return;
+    };
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("first-bad.obj:2:"), "{err}");
+    let img = png(&shot);
+    assert!(matches_cpu(&img, &cpu_view(&teapot(), 640, 360)) > 0.97);
+    let red = img
+        .pixels()
+        .filter(|p| p.0[0] > 200 && p.0[1] > 80 && p.0[1] < 140 && p.0[2] < 140)
+        .count();
+    assert!(red > 50, "no error text in the panel");
 }

@@ -9,7 +9,7 @@ use crate::ViewerOptions;
 use oabvh::{Builder, HullKind, Mesh};
 use oabvh_gpu::{Gpu, GpuScene, Tracer};
 use oabvh_render::{Mode, RenderOptions, Scene, ShadeParams};
-use std::collections::{HashSet, VecDeque};
+use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -114,7 +114,12 @@ struct App {
     job: Option<Job>,
     error: Option<String>,
     cam: FlyCamera,
-    keys: HashSet<KeyCode>,
+    /// Keys held and since when.
+    keys: HashMap<KeyCode, Instant>,
+    /// Movement keys released since the camera last moved, with how long they were held
+    /// in that time: a tap shorter than a frame still moves the camera.
+    released: Vec<(KeyCode, f32)>,
+    last_advance: Instant,
     /// Scripted key holds: key and when to release it.
     holds: Vec<(KeyCode, Instant)>,
     mouse: Mouse,
@@ -130,6 +135,10 @@ struct App {
     shots: u32,
     show_panel: bool,
     window_size: (u32, u32),
+    /// The last error written to stderr (each new one is, for scripts and logs).
+    logged: Option<String>,
+    /// The running job is the fallback to the embedded mesh: keep the error that led to it.
+    fallback: bool,
 }
 
 fn key_code(name: &str) -> Option<KeyCode> {
@@ -150,6 +159,27 @@ fn key_code(name: &str) -> Option<KeyCode> {
         "escape" | "esc" => KeyCode::Escape,
         _ => return None,
     })
+}
+
+/// The unit motion of a movement key.
+fn movement(code: KeyCode) -> Option<MoveInput> {
+    let m = |forward, right, up| {
+        Some(MoveInput {
+            forward,
+            right,
+            up,
+            fast: false,
+        })
+    };
+    match code {
+        KeyCode::KeyW => m(1.0, 0.0, 0.0),
+        KeyCode::KeyS => m(-1.0, 0.0, 0.0),
+        KeyCode::KeyD => m(0.0, 1.0, 0.0),
+        KeyCode::KeyA => m(0.0, -1.0, 0.0),
+        KeyCode::KeyE | KeyCode::Space => m(0.0, 0.0, 1.0),
+        KeyCode::KeyQ | KeyCode::ControlLeft => m(0.0, 0.0, -1.0),
+        _ => None,
+    }
 }
 
 fn parents(nodes: &[oabvh::Node]) -> Vec<u32> {
@@ -197,7 +227,9 @@ impl App {
             job: Some(job),
             error: None,
             cam: FlyCamera::look_at(oabvh::glam::Vec3::Z, oabvh::glam::Vec3::ZERO, 1.0),
-            keys: HashSet::new(),
+            keys: HashMap::new(),
+            released: Vec::new(),
+            last_advance: Instant::now(),
             holds: Vec::new(),
             mouse: Mouse::default(),
             settings,
@@ -210,6 +242,8 @@ impl App {
             shots: 0,
             show_panel: true,
             window_size: (0, 0),
+            logged: None,
+            fallback: false,
         }
     }
 
@@ -314,7 +348,9 @@ impl App {
                 self.settings.root = 0;
                 self.settings.hull = loaded.hull;
                 self.settings.builder = loaded.builder;
-                self.error = None;
+                if !std::mem::take(&mut self.fallback) {
+                    self.error = None;
+                }
                 self.active = Some(Active {
                     scene,
                     mesh: loaded.mesh,
@@ -341,6 +377,7 @@ impl App {
     /// Without any scene (the first file failed), falls back to the embedded mesh.
     fn ensure_some_scene(&mut self) {
         if self.active.is_none() && self.job.is_none() {
+            self.fallback = true;
             self.job = Some(Job::start(
                 Source::Mesh(Arc::new(Mesh::embedded()), "embedded teapot".into()),
                 self.settings.builder,
@@ -379,26 +416,32 @@ impl App {
     }
 
     fn handle_key(&mut self, el: &ActiveEventLoop, code: KeyCode, pressed: bool) {
+        let now = Instant::now();
         if pressed {
-            if self.keys.insert(code) {
-                match code {
-                    KeyCode::KeyF => {
-                        if let Some(a) = &self.active {
-                            let b = a.scene.subtree_bounds(self.settings.root);
-                            let speed = self.cam.speed;
-                            self.cam = FlyCamera::framing(&b);
-                            self.cam.speed = speed;
-                        }
-                    }
-                    KeyCode::KeyR => self.cam.reset(),
-                    KeyCode::F12 => self.screenshot = Some(self.next_shot_path()),
-                    KeyCode::Tab => self.show_panel = !self.show_panel,
-                    KeyCode::Escape => el.exit(),
-                    _ => {}
-                }
+            if self.keys.contains_key(&code) {
+                return; // auto-repeat
             }
-        } else {
-            self.keys.remove(&code);
+            self.keys.insert(code, now);
+            match code {
+                KeyCode::KeyF => {
+                    if let Some(a) = &self.active {
+                        let b = a.scene.subtree_bounds(self.settings.root);
+                        let speed = self.cam.speed;
+                        self.cam = FlyCamera::framing(&b);
+                        self.cam.speed = speed;
+                    }
+                }
+                KeyCode::KeyR => self.cam.reset(),
+                KeyCode::F12 => self.screenshot = Some(self.next_shot_path()),
+                KeyCode::Tab => self.show_panel = !self.show_panel,
+                KeyCode::Escape => el.exit(),
+                _ => {}
+            }
+        } else if let Some(t) = self.keys.remove(&code) {
+            if movement(code).is_some() {
+                let held = now.duration_since(t.max(self.last_advance));
+                self.released.push((code, held.as_secs_f32()));
+            }
         }
     }
 
@@ -410,15 +453,36 @@ impl App {
         }
     }
 
-    fn move_input(&self) -> MoveInput {
-        let k = |c: KeyCode| self.keys.contains(&c) as i32 as f32;
-        MoveInput {
-            forward: k(KeyCode::KeyW) - k(KeyCode::KeyS),
-            right: k(KeyCode::KeyD) - k(KeyCode::KeyA),
-            up: (k(KeyCode::KeyE) + k(KeyCode::Space)).min(1.0)
-                - (k(KeyCode::KeyQ) + k(KeyCode::ControlLeft)).min(1.0),
-            fast: self.keys.contains(&KeyCode::ShiftLeft)
-                || self.keys.contains(&KeyCode::ShiftRight),
+    /// Moves the camera for the time since it last moved: keys held throughout move it
+    /// together, keys pressed or released in between for the time they were down.
+    fn advance_camera(&mut self, now: Instant) {
+        let since = std::mem::replace(&mut self.last_advance, now);
+        let fast = self.keys.contains_key(&KeyCode::ShiftLeft)
+            || self.keys.contains_key(&KeyCode::ShiftRight);
+        let mut whole = MoveInput {
+            fast,
+            ..Default::default()
+        };
+        let mut parts = std::mem::take(&mut self.released);
+        for (&code, &t) in &self.keys {
+            let Some(m) = movement(code) else { continue };
+            if t <= since {
+                whole.forward += m.forward;
+                whole.right += m.right;
+                whole.up += m.up;
+            } else {
+                parts.push((code, now.duration_since(t).as_secs_f32()));
+            }
+        }
+        whole.forward = whole.forward.clamp(-1.0, 1.0);
+        whole.right = whole.right.clamp(-1.0, 1.0);
+        whole.up = whole.up.clamp(-1.0, 1.0);
+        self.cam
+            .advance(&whole, now.duration_since(since).as_secs_f32());
+        for (code, secs) in parts {
+            if let Some(m) = movement(code) {
+                self.cam.advance(&MoveInput { fast, ..m }, secs);
+            }
         }
     }
 
@@ -518,7 +582,7 @@ impl App {
             self.finish_job(r);
         }
         self.run_script(el);
-        self.cam.advance(&self.move_input(), dt);
+        self.advance_camera(now);
         let Some(gfx) = self.gfx.as_mut() else { return };
         let (ww, wh) = (gfx.config.width, gfx.config.height);
         self.window_size = (ww, wh);
@@ -772,6 +836,12 @@ impl App {
             }
         }
         self.rebuild_if_changed();
+        if self.error != self.logged {
+            if let Some(e) = &self.error {
+                eprintln!("oabvh view: {e}");
+            }
+            self.logged = self.error.clone();
+        }
         if let Some(n) = self.opts.frames {
             if self.frames >= n && self.job.is_none() && self.script.is_empty() {
                 if let Some(p) = self.opts.screenshot.clone() {
