@@ -26,6 +26,17 @@ struct Xvfb {
 
 impl Drop for Xvfb {
     fn drop(&mut self) {
+        // SIGTERM lets the server remove its lock and socket for the next test.
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
+        let t = Instant::now();
+        while t.elapsed() < Duration::from_secs(3) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
@@ -64,6 +75,16 @@ fn xvfb() -> Option<Xvfb> {
     std::io::BufReader::new(out).read_line(&mut line).unwrap();
     let n = line.trim();
     assert!(!n.is_empty(), "Xvfb gave no display");
+    // Wait until the server accepts connections on its socket.
+    let socket = format!("/tmp/.X11-unix/X{n}");
+    let t = Instant::now();
+    while std::os::unix::net::UnixStream::connect(&socket).is_err() {
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "Xvfb :{n} never listened"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
     Some(Xvfb {
         child,
         display: format!(":{n}"),
@@ -95,7 +116,23 @@ fn viewer(x: &Xvfb, args: &[&str]) -> Command {
 }
 
 /// Runs the viewer to completion (at most a minute); None (skipped) without an adapter.
+/// A refused X connection (the test's server, not the viewer) is retried once.
 fn run(x: &Xvfb, args: &[&str]) -> Option<Output> {
+    let out = run_once(x, args)?;
+    if String::from_utf8_lossy(&out.stderr).contains("Failed to open connection to X server") {
+        std::thread::sleep(Duration::from_secs(1));
+        return run_once(x, args).map(checked);
+    }
+    Some(checked(out))
+}
+
+fn checked(out: Output) -> Output {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "viewer failed: {err}");
+    out
+}
+
+fn run_once(x: &Xvfb, args: &[&str]) -> Option<Output> {
     let mut child = viewer(x, args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -115,7 +152,6 @@ fn run(x: &Xvfb, args: &[&str]) -> Option<Output> {
         skip(&err);
         return None;
     }
-    assert!(out.status.success(), "viewer {args:?} failed: {err}");
     Some(out)
 }
 
@@ -418,13 +454,17 @@ fn no_arguments_opens_the_viewer() {
         skip("xdotool not available");
         return;
     }
-    let mut child = Command::new(env!("CARGO_BIN_EXE_oabvh"))
-        .env("DISPLAY", &x.display)
-        .env_remove("WAYLAND_DISPLAY")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let spawn = || {
+        Command::new(env!("CARGO_BIN_EXE_oabvh"))
+            .env("DISPLAY", &x.display)
+            .env_remove("WAYLAND_DISPLAY")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let mut child = spawn();
+    let mut retried = false;
     let xdo = |args: &[&str]| {
         let o = Command::new("xdotool")
             .args(args)
@@ -447,6 +487,12 @@ fn no_arguments_opens_the_viewer() {
             if err.contains("no GPU adapter") {
                 skip(&err);
                 return;
+            }
+            if err.contains("Failed to open connection to X server") && !retried {
+                retried = true;
+                std::thread::sleep(Duration::from_secs(1));
+                child = spawn();
+                continue;
             }
             panic!("oabvh exited ({st}): {err}");
         }
