@@ -651,7 +651,6 @@ impl App {
         let full = gfx.egui_ctx.run_ui(raw, |ui| {
             if show {
                 req = ui::panel(
-                    &gfx.egui_ctx,
                     ui,
                     &mut self.settings,
                     &self.figures,

@@ -116,14 +116,12 @@ fn legend(ui: &mut egui::Ui, title: &str, max: u32) {
 
 /// Draws the panel; returns the requests made this frame.
 pub fn panel(
-    ctx: &egui::Context,
     ui: &mut egui::Ui,
     s: &mut Settings,
     f: &Figures,
     busy: Option<(&str, f32)>,
     error: Option<&str>,
 ) -> Requests {
-    let _ = ctx;
     let mut r = Requests::default();
     egui::Window::new("oabvh")
         .default_pos(egui::pos2(8.0, 8.0))
