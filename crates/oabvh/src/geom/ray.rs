@@ -61,10 +61,14 @@ pub struct PreparedRay {
     pub(crate) origin_lo: Vec3,
     /// Origin shifted by −pad (for the upper slab planes).
     pub(crate) origin_hi: Vec3,
-    /// Watertight test: the dominant axis and the two others, in winding order.
-    pub(crate) k: [usize; 3],
-    /// Watertight test: shear constants.
-    pub(crate) shear: Vec3,
+    /// Watertight test: the shear as three rows, `x' = sx·p`, `y' = sy·p`, `z' = sz·p`
+    /// (each row holds one or two nonzero entries, so every product but one or two is an
+    /// exact zero and the sums round exactly as the textbook permute-then-shear form).
+    pub(crate) sx: Vec3,
+    /// Second row of the shear.
+    pub(crate) sy: Vec3,
+    /// Third row: 1/d\[kz\] on the dominant axis.
+    pub(crate) sz: Vec3,
 }
 
 impl PreparedRay {
@@ -90,14 +94,21 @@ impl PreparedRay {
             std::mem::swap(&mut kx, &mut ky);
         }
         let shear = Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]);
+        let row = |k: usize, v: f32, z: f32| {
+            let mut r = Vec3::ZERO;
+            r[k] = v;
+            r[kz] = z;
+            r
+        };
         Self {
             ray: *ray,
             pad: 0.0,
             origin_lo: ray.origin,
             origin_hi: ray.origin,
             inv_dir: Vec3::ONE / d,
-            k: [kx, ky, kz],
-            shear,
+            sx: row(kx, 1.0, -shear.x),
+            sy: row(ky, 1.0, -shear.y),
+            sz: row(kz, 0.0, shear.z),
         }
     }
 

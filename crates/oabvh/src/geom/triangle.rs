@@ -19,18 +19,15 @@ pub fn is_degenerate(t: &[Vec3; 3]) -> bool {
 /// `PreparedTriangles`) gives zero edge functions and never hits.
 #[inline]
 pub fn intersect_triangle(ray: &PreparedRay, v: &[Vec3; 3], tmax: f32) -> Option<f32> {
-    let [kx, ky, kz] = ray.k;
     let o = ray.ray.origin;
     let a = v[0] - o;
     let b = v[1] - o;
     let c = v[2] - o;
-    let s = ray.shear;
-    let ax = a[kx] - s.x * a[kz];
-    let ay = a[ky] - s.y * a[kz];
-    let bx = b[kx] - s.x * b[kz];
-    let by = b[ky] - s.y * b[kz];
-    let cx = c[kx] - s.x * c[kz];
-    let cy = c[ky] - s.y * c[kz];
+    // Each row has at most two nonzero entries: x' = p[kx] − s.x·p[kz], bit for bit.
+    let shear = |r: Vec3, p: Vec3| p.x * r.x + p.y * r.y + p.z * r.z;
+    let (ax, ay) = (shear(ray.sx, a), shear(ray.sy, a));
+    let (bx, by) = (shear(ray.sx, b), shear(ray.sy, b));
+    let (cx, cy) = (shear(ray.sx, c), shear(ray.sy, c));
     let mut u = cx * by - cy * bx;
     let mut vv = ax * cy - ay * cx;
     let mut w = bx * ay - by * ax;
@@ -49,9 +46,7 @@ pub fn intersect_triangle(ray: &PreparedRay, v: &[Vec3; 3], tmax: f32) -> Option
     if det == 0.0 {
         return None;
     }
-    let az = s.z * a[kz];
-    let bz = s.z * b[kz];
-    let cz = s.z * c[kz];
+    let (az, bz, cz) = (shear(ray.sz, a), shear(ray.sz, b), shear(ray.sz, c));
     let t = (u * az + vv * bz + w * cz) / det;
     if t > ray.ray.tmin && t < tmax {
         Some(t)
