@@ -27,6 +27,7 @@ pub mod mesh;
 pub mod rays;
 pub mod rng;
 pub mod traverse;
+pub mod wide;
 
 pub use brute::brute_force_intersect;
 pub use build::{build, BuildError, BuildOptions, Builder};
@@ -36,3 +37,4 @@ pub use geom::{Aabb, Hit, Obb, Ray};
 pub use glam;
 pub use mesh::Mesh;
 pub use traverse::{Counters, TraceOptions};
+pub use wide::{WideBvh, WideOptions};

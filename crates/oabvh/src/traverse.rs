@@ -61,33 +61,34 @@ impl Counters {
 const UNTESTED: u32 = 1 << 31;
 
 /// A traversal stack: 64 entries inline (enough for any hierarchy of depth ≤ 64), spilling
-/// to the heap for deeper trees, so no depth can overflow it.
-struct Stack {
-    inline: [(u32, f32); 64],
+/// to the heap for deeper trees, so no depth can overflow it. The inline entries start
+/// uninitialised: zeroing 512 bytes per ray showed up in profiles.
+pub(crate) struct Stack {
+    inline: [std::mem::MaybeUninit<(u32, f32)>; 64],
     len: usize,
     spill: Vec<(u32, f32)>,
 }
 
 impl Stack {
     #[inline]
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self {
-            inline: [(0, 0.0); 64],
+            inline: [std::mem::MaybeUninit::uninit(); 64],
             len: 0,
             spill: Vec::new(),
         }
     }
     #[inline]
-    fn push(&mut self, e: (u32, f32)) {
+    pub(crate) fn push(&mut self, e: (u32, f32)) {
         if self.len < 64 {
-            self.inline[self.len] = e;
+            self.inline[self.len].write(e);
             self.len += 1;
         } else {
             self.spill.push(e);
         }
     }
     #[inline]
-    fn pop(&mut self) -> Option<(u32, f32)> {
+    pub(crate) fn pop(&mut self) -> Option<(u32, f32)> {
         if let Some(e) = self.spill.pop() {
             return Some(e);
         }
@@ -95,7 +96,8 @@ impl Stack {
             return None;
         }
         self.len -= 1;
-        Some(self.inline[self.len])
+        // SAFETY: entries below `len` were written by `push`.
+        Some(unsafe { self.inline[self.len].assume_init() })
     }
 }
 

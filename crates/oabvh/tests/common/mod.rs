@@ -2,7 +2,9 @@
 #![allow(dead_code)]
 
 use oabvh::traverse::{Counters, TraceOptions};
-use oabvh::{brute_force_intersect, build, BuildOptions, Builder, Hit, HullKind, Mesh, Ray};
+use oabvh::{
+    brute_force_intersect, build, BuildOptions, Builder, Hit, HullKind, Mesh, Ray, WideBvh,
+};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -77,6 +79,9 @@ pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullK
         let bvh = build(mesh, &opts).unwrap();
         bvh.validate(mesh)
             .unwrap_or_else(|e| panic!("{} {builder}+{hull}: {e}", mesh.name));
+        let wide = WideBvh::from_bvh(&bvh).unwrap();
+        wide.validate()
+            .unwrap_or_else(|e| panic!("{} {builder}+{hull} wide: {e}", mesh.name));
         let bad: Vec<String> = rays
             .par_iter()
             .zip(&truth)
@@ -91,6 +96,13 @@ pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullK
                 if got != *want {
                     return Some(format!("ray {i} {r:?}: bvh {got:?}, brute {want:?}"));
                 }
+                let wide_hit = wide.intersect_with(r, &mut c);
+                if wide_hit != *want {
+                    return Some(format!("ray {i} {r:?}: wide {wide_hit:?}, brute {want:?}"));
+                }
+                if wide.occluded(r) != want.is_some() {
+                    return Some(format!("ray {i}: wide occluded disagrees with {want:?}"));
+                }
                 let any = bvh.any_hit_with(r, opts, &mut c);
                 if any.is_some() != want.is_some() {
                     return Some(format!("ray {i}: any-hit {any:?} but closest {want:?}"));
@@ -104,7 +116,7 @@ pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullK
                     }
                     // Nothing lies strictly before the closest hit.
                     let shadow = Ray { tmax: w.t, ..*r };
-                    if bvh.occluded(&shadow) {
+                    if bvh.occluded(&shadow) || wide.occluded(&shadow) {
                         return Some(format!("ray {i}: occluded before the closest hit {w:?}"));
                     }
                 }

@@ -1,0 +1,41 @@
+//! Sweeps the wide collapse settings on one mesh: for each `max_leaf,tri_cost` pair, the
+//! collapse time, node and leaf figures, tests per `diffuse` ray (256×256) and the rate on
+//! one thread (best of three passes).
+//!
+//! `cargo run --release -p oabvh --example collapse_sweep -- MESH ploc obb 1,1 4,1 8,0.5`
+use oabvh::rays::standard_rays;
+use oabvh::*;
+use std::time::Instant;
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let mesh = Mesh::load(std::path::Path::new(&args[1])).unwrap();
+    let builder: Builder = args[2].parse().unwrap();
+    let hull: HullKind = args[3].parse().unwrap();
+    let bvh = build(&mesh, &BuildOptions::new(builder, hull)).unwrap();
+    let rays = standard_rays("diffuse", &mesh, &bvh, 256).unwrap();
+    for spec in &args[4..] {
+        let v: Vec<f32> = spec.split(',').map(|x| x.parse().unwrap()).collect();
+        let opts = WideOptions {
+            max_leaf: v[0] as u32,
+            tri_cost: v[1],
+        };
+        let t = Instant::now();
+        let w = WideBvh::new(&bvh, &opts).unwrap();
+        let cms = t.elapsed().as_secs_f64() * 1e3;
+        let mut c = Counters::default();
+        for r in &rays {
+            w.intersect_with(r, &mut c);
+        }
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let t = Instant::now();
+            for r in &rays {
+                std::hint::black_box(w.intersect(r));
+            }
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        let s = w.stats();
+        println!("{spec}: collapse {cms:.1} ms, nodes {} leaf {:.2} rot {} | nodes/ray {:.2} tris/ray {:.2} | {:.3} Mrays/s",
+            s.nodes, s.mean_leaf, s.rotated_nodes, c.node_tests_per_ray(), c.tri_tests_per_ray(), rays.len() as f64 / best / 1e6);
+    }
+}

@@ -1,0 +1,285 @@
+//! Binary → 4-wide: SAH leaf choice, child selection, one frame per node, exact boxes.
+
+use super::{leaf_ref, to_frame, WideBvh, WideNode, WideOptions, MAX_LEAF, MAX_TRIANGLES, WIDTH};
+use crate::bvh::{Bvh, HullKind, Hulls};
+use crate::geom::rotations::{Frame, IDENTITY};
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+
+/// Largest subtree whose frame-choice estimate scans its vertices rather than bounding
+/// it by its children's hulls.
+const SCAN_ESTIMATE: u32 = 16;
+
+/// Per binary node: its range of stored triangles (subtrees are contiguous in leaf order).
+fn ranges(bvh: &Bvh) -> Vec<(u32, u32)> {
+    let mut r = vec![(0u32, 0u32); bvh.nodes.len()];
+    for i in (0..bvh.nodes.len()).rev() {
+        let n = bvh.nodes[i];
+        r[i] = if n.is_leaf() {
+            (n.first, n.first + n.count)
+        } else {
+            (r[n.first as usize].0, r[n.first as usize + 1].1)
+        };
+    }
+    r
+}
+
+/// Which binary subtrees become one leaf: the SAH with a binary node costing 1 and a
+/// triangle `tri_cost`, bottom up.
+fn leaf_choice(bvh: &Bvh, ranges: &[(u32, u32)], opts: &WideOptions) -> Vec<bool> {
+    let n = bvh.nodes.len();
+    let mut cost = vec![0f64; n];
+    let mut leaf = vec![false; n];
+    for i in (0..n).rev() {
+        let node = bvh.nodes[i];
+        let sa = bvh.hulls.surface_area(i) as f64;
+        let count = (ranges[i].1 - ranges[i].0) as f64;
+        let as_leaf = opts.tri_cost as f64 * count * sa;
+        if node.is_leaf() {
+            cost[i] = as_leaf;
+            leaf[i] = true;
+            continue;
+        }
+        let keep = sa + cost[node.first as usize] + cost[node.first as usize + 1];
+        if count <= opts.max_leaf as f64 && as_leaf <= keep {
+            cost[i] = as_leaf;
+            leaf[i] = true;
+        } else {
+            cost[i] = keep;
+        }
+    }
+    leaf
+}
+
+/// What a wide node is made of, before fitting: its binary node and its children's.
+struct Plan {
+    bin: u32,
+    kids: [u32; WIDTH],
+    len: usize,
+    refs: [u32; WIDTH],
+}
+
+pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String> {
+    if !(1..=MAX_LEAF).contains(&opts.max_leaf) {
+        return Err(format!(
+            "wide hierarchy: leaves of at most {} triangles were asked for (1 to {MAX_LEAF})",
+            opts.max_leaf
+        ));
+    }
+    if bvh.triangles.len() >= MAX_TRIANGLES {
+        return Err(format!(
+            "wide hierarchy: {} triangles; at most {} are supported",
+            bvh.triangles.len(),
+            MAX_TRIANGLES - 1
+        ));
+    }
+    if let Some((i, n)) = bvh
+        .nodes
+        .iter()
+        .enumerate()
+        .find(|(_, n)| n.count > MAX_LEAF)
+    {
+        return Err(format!(
+            "wide hierarchy: binary leaf {i} holds {} triangles; at most {MAX_LEAF} are supported",
+            n.count
+        ));
+    }
+    let ranges = ranges(bvh);
+    let leaf = leaf_choice(bvh, &ranges, opts);
+    let area = |i: u32| bvh.hulls.surface_area(i as usize);
+
+    // Topology, root first; a root that is a leaf becomes a node with one leaf child.
+    let mut plans: Vec<Plan> = Vec::new();
+    // Breadth first: a node's number, handed out when its parent is planned, is its
+    // position in `plans`, and siblings are adjacent in memory.
+    let mut todo = std::collections::VecDeque::from([0u32]);
+    let mut next = 1u32;
+    while let Some(b) = todo.pop_front() {
+        let mut kids = [0u32; WIDTH];
+        let mut len = 1;
+        kids[0] = b;
+        if !leaf[b as usize] {
+            let n = bvh.nodes[b as usize];
+            kids[0] = n.first;
+            kids[1] = n.first + 1;
+            len = 2;
+            while len < WIDTH {
+                let open = (0..len)
+                    .filter(|&k| !leaf[kids[k] as usize])
+                    .max_by(|&x, &y| area(kids[x]).total_cmp(&area(kids[y])));
+                let Some(k) = open else { break };
+                let n = bvh.nodes[kids[k] as usize];
+                kids[k] = n.first;
+                kids[len] = n.first + 1;
+                len += 1;
+            }
+        }
+        let mut refs = [0u32; WIDTH];
+        for k in 0..len {
+            let c = kids[k] as usize;
+            refs[k] = if leaf[c] {
+                leaf_ref(ranges[c].0, ranges[c].1 - ranges[c].0)
+            } else {
+                let id = next;
+                next += 1;
+                id
+            };
+        }
+        plans.push(Plan {
+            bin: b,
+            kids,
+            len,
+            refs,
+        });
+        for &k in &kids[..len] {
+            if !leaf[k as usize] {
+                todo.push_back(k);
+            }
+        }
+    }
+    Ok(finish(bvh, plans, &ranges))
+}
+
+/// Interval of a set of points along the frame's axes, in f64.
+fn scan(frame: &Frame, c: Vec3, tris: &[[Vec3; 3]]) -> (DVec3, DVec3) {
+    let mut lo = DVec3::INFINITY;
+    let mut hi = DVec3::NEG_INFINITY;
+    for t in tris {
+        for &v in t {
+            let f = to_frame(frame, c, v);
+            lo = lo.min(f);
+            hi = hi.max(f);
+        }
+    }
+    (lo, hi)
+}
+
+fn area(lo: DVec3, hi: DVec3) -> f64 {
+    let e = (hi - lo).max(DVec3::ZERO);
+    e.x * e.y + e.y * e.z + e.z * e.x
+}
+
+fn finish(bvh: &Bvh, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> WideBvh {
+    let origin = bvh.bounds.center();
+    let tris = &bvh.triangles;
+    let sub = |b: u32| {
+        let (s, e) = ranges[b as usize];
+        &tris[s as usize..e as usize]
+    };
+    let nodes: Vec<WideNode> = plans
+        .par_iter()
+        .map(|p| {
+            let kids = &p.kids[..p.len];
+            let (rot, bounds): (Frame, Vec<(DVec3, DVec3)>) = match &bvh.hulls {
+                Hulls::Aabb(h) => {
+                    let b = kids
+                        .iter()
+                        .map(|&k| {
+                            let bx = &h[k as usize];
+                            (
+                                bx.min.as_dvec3() - origin.as_dvec3(),
+                                bx.max.as_dvec3() - origin.as_dvec3(),
+                            )
+                        })
+                        .collect();
+                    (IDENTITY, b)
+                }
+                Hulls::Obb(h) => {
+                    // Candidate frames: the binary node's own box, the axis aligned one
+                    // and each child's; estimated by the children's boxes in each.
+                    let mut frames: Vec<Frame> = vec![h[p.bin as usize].axes, IDENTITY];
+                    frames.extend(kids.iter().map(|&k| h[k as usize].axes));
+                    let estimate = |f: &Frame, k: u32| -> (DVec3, DVec3) {
+                        let (s, e) = ranges[k as usize];
+                        let node = bvh.nodes[k as usize];
+                        if e - s <= SCAN_ESTIMATE || node.is_leaf() {
+                            return scan(f, origin, sub(k));
+                        }
+                        let mut lo = DVec3::INFINITY;
+                        let mut hi = DVec3::NEG_INFINITY;
+                        for g in [node.first, node.first + 1] {
+                            let b = &h[g as usize];
+                            for a in 0..3 {
+                                let (l, u) = b.interval(f[a]);
+                                let o = f[a].dot(origin) as f64;
+                                lo[a] = lo[a].min(l as f64 - o);
+                                hi[a] = hi[a].max(u as f64 - o);
+                            }
+                        }
+                        (lo, hi)
+                    };
+                    let best = frames
+                        .iter()
+                        .map(|f| {
+                            let cost: f64 = kids
+                                .iter()
+                                .map(|&k| {
+                                    let (l, u) = estimate(f, k);
+                                    area(l, u)
+                                })
+                                .sum();
+                            (cost, *f)
+                        })
+                        .min_by(|a, b| a.0.total_cmp(&b.0))
+                        .map(|(_, f)| f)
+                        .unwrap_or(IDENTITY);
+                    let b = kids.iter().map(|&k| scan(&best, origin, sub(k))).collect();
+                    (best, b)
+                }
+            };
+            let mut node = WideNode {
+                planes: [[0.0; 4]; 6],
+                rot,
+                child: [0; 4],
+                len: p.len as u32,
+            };
+            for (k, (lo, hi)) in bounds.iter().enumerate() {
+                for a in 0..3 {
+                    node.planes[a][k] = round_down(lo[a]);
+                    node.planes[3 + a][k] = round_up(hi[a]);
+                }
+                node.child[k] = p.refs[k];
+            }
+            // Unused lanes: an empty box far away (the lane mask excludes them anyway).
+            for k in p.len..WIDTH {
+                for plane in &mut node.planes {
+                    plane[k] = f32::MAX;
+                }
+            }
+            node
+        })
+        .collect();
+    let rotated = nodes.iter().any(|n| n.rot != IDENTITY);
+    WideBvh {
+        nodes,
+        prim_ids: bvh.prim_ids.clone(),
+        triangles: bvh.triangles.clone(),
+        bounds: bvh.bounds,
+        origin,
+        rotated,
+        hull: match bvh.hull_kind() {
+            HullKind::Aabb => HullKind::Aabb,
+            HullKind::Obb => HullKind::Obb,
+        },
+    }
+}
+
+/// The largest f32 ≤ x.
+fn round_down(x: f64) -> f32 {
+    let f = x as f32;
+    if f as f64 > x {
+        f.next_down()
+    } else {
+        f
+    }
+}
+
+/// The smallest f32 ≥ x.
+fn round_up(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) < x {
+        f.next_up()
+    } else {
+        f
+    }
+}

@@ -1,0 +1,119 @@
+//! Four f32 lanes: SSE on x86_64 (part of the baseline instruction set there, so no run-time
+//! dispatch is needed), plain arrays elsewhere. Only what the 4-wide slab test uses.
+//!
+//! The slab test never feeds NaN to these operations (directions are kept away from zero
+//! and all bounds are finite), so the SSE min/max NaN rules never matter.
+
+#[cfg(target_arch = "x86_64")]
+mod imp {
+    use std::arch::x86_64::*;
+
+    /// Four f32 lanes.
+    #[derive(Clone, Copy)]
+    pub struct F4(__m128);
+
+    // SAFETY (all blocks below): SSE and SSE2 are part of the x86_64 baseline, and the
+    // loads read exactly the 16 bytes of the array they are given.
+    impl F4 {
+        #[inline(always)]
+        pub fn splat(v: f32) -> Self {
+            unsafe { F4(_mm_set1_ps(v)) }
+        }
+        #[inline(always)]
+        pub fn load(a: &[f32; 4]) -> Self {
+            unsafe { F4(_mm_loadu_ps(a.as_ptr())) }
+        }
+        #[inline(always)]
+        pub fn sub(self, o: Self) -> Self {
+            unsafe { F4(_mm_sub_ps(self.0, o.0)) }
+        }
+        #[inline(always)]
+        pub fn mul(self, o: Self) -> Self {
+            unsafe { F4(_mm_mul_ps(self.0, o.0)) }
+        }
+        #[inline(always)]
+        pub fn min(self, o: Self) -> Self {
+            unsafe { F4(_mm_min_ps(self.0, o.0)) }
+        }
+        #[inline(always)]
+        pub fn max(self, o: Self) -> Self {
+            unsafe { F4(_mm_max_ps(self.0, o.0)) }
+        }
+        /// Bit i set where lane i of `self` ≤ lane i of `o`.
+        #[inline(always)]
+        pub fn le_mask(self, o: Self) -> u32 {
+            unsafe { _mm_movemask_ps(_mm_cmple_ps(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        pub fn to_array(self) -> [f32; 4] {
+            let mut a = [0.0f32; 4];
+            unsafe { _mm_storeu_ps(a.as_mut_ptr(), self.0) };
+            a
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod imp {
+    /// Four f32 lanes.
+    #[derive(Clone, Copy)]
+    pub struct F4([f32; 4]);
+
+    impl F4 {
+        #[inline(always)]
+        pub fn splat(v: f32) -> Self {
+            F4([v; 4])
+        }
+        #[inline(always)]
+        pub fn load(a: &[f32; 4]) -> Self {
+            F4(*a)
+        }
+        #[inline(always)]
+        fn zip(self, o: Self, f: impl Fn(f32, f32) -> f32) -> Self {
+            F4(std::array::from_fn(|i| f(self.0[i], o.0[i])))
+        }
+        #[inline(always)]
+        pub fn sub(self, o: Self) -> Self {
+            self.zip(o, |a, b| a - b)
+        }
+        #[inline(always)]
+        pub fn mul(self, o: Self) -> Self {
+            self.zip(o, |a, b| a * b)
+        }
+        #[inline(always)]
+        pub fn min(self, o: Self) -> Self {
+            self.zip(o, |a, b| if a < b { a } else { b })
+        }
+        #[inline(always)]
+        pub fn max(self, o: Self) -> Self {
+            self.zip(o, |a, b| if a > b { a } else { b })
+        }
+        #[inline(always)]
+        pub fn le_mask(self, o: Self) -> u32 {
+            (0..4).fold(0, |m, i| m | ((self.0[i] <= o.0[i]) as u32) << i)
+        }
+        #[inline(always)]
+        pub fn to_array(self) -> [f32; 4] {
+            self.0
+        }
+    }
+}
+
+pub(crate) use imp::F4;
+
+#[cfg(test)]
+mod tests {
+    use super::F4;
+
+    #[test]
+    fn lanes_compute_lane_by_lane() {
+        let a = F4::load(&[1.0, -2.0, 3.0, 0.5]);
+        let b = F4::load(&[2.0, -3.0, 3.0, -1.0]);
+        assert_eq!(a.sub(b).to_array(), [-1.0, 1.0, 0.0, 1.5]);
+        assert_eq!(a.mul(b).to_array(), [2.0, 6.0, 9.0, -0.5]);
+        assert_eq!(a.min(b).to_array(), [1.0, -3.0, 3.0, -1.0]);
+        assert_eq!(a.max(b).to_array(), [2.0, -2.0, 3.0, 0.5]);
+        assert_eq!(a.le_mask(b), 0b0101);
+        assert_eq!(F4::splat(7.0).to_array(), [7.0; 4]);
+    }
+}

@@ -1,0 +1,261 @@
+//! The tracing form of a hierarchy: 4-wide nodes whose four child boxes share one frame,
+//! with SAH-chosen leaves of several triangles.
+//!
+//! A binary [`Bvh`] is collapsed: each wide node takes a binary node and opens its largest
+//! inner descendants until it has four children; subtrees that the SAH says are cheaper
+//! as one leaf (at most [`WideOptions::max_leaf`] triangles) become leaves. Each wide node
+//! has one rotation (for oriented hierarchies) chosen from its binary node's own oriented
+//! box, the axis aligned frame and its children's frames by the estimated surface area of
+//! the four child boxes; the boxes are then fitted exactly to the children's vertices in
+//! that frame. A ray is rotated once per node and its four child boxes are tested together
+//! with SIMD (see [`lanes`]).
+
+mod collapse;
+mod lanes;
+mod traverse;
+
+use crate::bvh::{Bvh, HullKind};
+use crate::geom::rotations::{Frame, IDENTITY};
+use glam::{DVec3, Vec3};
+
+/// How a binary hierarchy is collapsed into a wide one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WideOptions {
+    /// Most triangles in one leaf (1 to 16).
+    pub max_leaf: u32,
+    /// Cost of one triangle test relative to one binary node (two child boxes) in the
+    /// SAH that decides which subtrees become leaves.
+    pub tri_cost: f32,
+}
+
+impl Default for WideOptions {
+    fn default() -> Self {
+        Self {
+            max_leaf: 4,
+            tri_cost: 1.0,
+        }
+    }
+}
+
+/// Number of children of a wide node.
+pub const WIDTH: usize = 4;
+
+/// Flag of a child reference that names a leaf.
+pub(crate) const LEAF: u32 = 1 << 31;
+/// Bits of a leaf reference holding the first triangle.
+pub(crate) const FIRST_BITS: u32 = 27;
+/// Largest triangle count a wide hierarchy accepts (the leaf reference's index field).
+pub const MAX_TRIANGLES: usize = 1 << FIRST_BITS;
+/// Largest leaf.
+pub const MAX_LEAF: u32 = 16;
+
+/// One wide node: up to four children whose boxes are given in the node's frame.
+///
+/// A point p is in child i's box when `planes[a][i] ≤ rot[a]·(p − c) ≤ planes[3 + a][i]`
+/// for each axis a (evaluated exactly), c being [`WideBvh::origin`]. A child reference is a wide node
+/// index, or `LEAF | (count − 1) << 27 | first` for triangles `first..first + count`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+pub struct WideNode {
+    /// Lower bounds on x, y, z then upper bounds on x, y, z, one lane per child (one array,
+    /// so the traversal picks the near plane of each axis by index).
+    pub planes: [[f32; 4]; 6],
+    /// Rows of the world→frame rotation (the identity in axis aligned hierarchies).
+    pub rot: Frame,
+    /// Child references.
+    pub child: [u32; 4],
+    /// Number of children (1 to 4); lanes beyond it are never reported as hit.
+    pub len: u32,
+}
+
+impl WideNode {
+    /// Child `i`: `Ok(node)` for an inner node, `Err((first, count))` for a leaf.
+    pub fn child(&self, i: usize) -> Result<u32, (u32, u32)> {
+        decode(self.child[i])
+    }
+
+    /// Child `i`'s box as (lower, upper) frame coordinates.
+    pub fn child_bounds(&self, i: usize) -> (Vec3, Vec3) {
+        (
+            Vec3::new(self.planes[0][i], self.planes[1][i], self.planes[2][i]),
+            Vec3::new(self.planes[3][i], self.planes[4][i], self.planes[5][i]),
+        )
+    }
+}
+
+/// Decodes a child reference.
+#[inline(always)]
+pub(crate) fn decode(r: u32) -> Result<u32, (u32, u32)> {
+    if r & LEAF == 0 {
+        Ok(r)
+    } else {
+        Err((r & ((1 << FIRST_BITS) - 1), ((r >> FIRST_BITS) & 15) + 1))
+    }
+}
+
+/// A leaf reference.
+pub(crate) fn leaf_ref(first: u32, count: u32) -> u32 {
+    debug_assert!((1..=MAX_LEAF).contains(&count) && (first as usize) < MAX_TRIANGLES);
+    LEAF | (count - 1) << FIRST_BITS | first
+}
+
+/// A 4-wide hierarchy for tracing, made from a binary [`Bvh`] by [`WideBvh::new`]. It
+/// returns exactly the hits of the binary one (and of brute force).
+#[derive(Clone, Debug)]
+pub struct WideBvh {
+    /// Nodes, root first.
+    pub nodes: Vec<WideNode>,
+    /// Mesh triangle number of each stored triangle (as in the binary hierarchy).
+    pub prim_ids: Vec<u32>,
+    /// Triangles in leaf order.
+    pub triangles: Vec<[Vec3; 3]>,
+    /// Bounding box of the triangles (sets the rounding margin of the box tests).
+    pub bounds: crate::Aabb,
+    /// The point every node frame is centred on (the centre of `bounds`).
+    pub origin: Vec3,
+    /// Whether any node is rotated (false: every frame is the identity, and the traversal
+    /// skips rotating the ray).
+    pub rotated: bool,
+    /// The hull kind of the binary hierarchy it came from.
+    pub hull: HullKind,
+}
+
+/// Summary figures of a wide hierarchy.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WideStats {
+    /// Wide nodes.
+    pub nodes: usize,
+    /// Leaves.
+    pub leaves: usize,
+    /// Mean triangles per leaf.
+    pub mean_leaf: f64,
+    /// Mean children per node.
+    pub mean_children: f64,
+    /// Nodes whose frame is not the identity.
+    pub rotated_nodes: usize,
+    /// Bytes of nodes and triangles.
+    pub bytes: usize,
+}
+
+/// Frame coordinates `rot·(p − c)`, in f64 (the definition boxes are fitted and checked by).
+#[inline]
+pub(crate) fn to_frame(rot: &Frame, c: Vec3, p: Vec3) -> DVec3 {
+    let d = p.as_dvec3() - c.as_dvec3();
+    DVec3::new(
+        rot[0].as_dvec3().dot(d),
+        rot[1].as_dvec3().dot(d),
+        rot[2].as_dvec3().dot(d),
+    )
+}
+
+impl WideBvh {
+    /// Collapses `bvh` into a wide hierarchy. Fails for leaves of more than
+    /// [`MAX_LEAF`] triangles or more than [`MAX_TRIANGLES`] triangles.
+    pub fn new(bvh: &Bvh, opts: &WideOptions) -> Result<Self, String> {
+        collapse::collapse(bvh, opts)
+    }
+
+    /// [`WideBvh::new`] with default options.
+    pub fn from_bvh(bvh: &Bvh) -> Result<Self, String> {
+        Self::new(bvh, &WideOptions::default())
+    }
+
+    /// Node, leaf and size figures.
+    pub fn stats(&self) -> WideStats {
+        let mut leaves = 0usize;
+        let mut leaf_tris = 0usize;
+        let mut children = 0usize;
+        for n in &self.nodes {
+            children += n.len as usize;
+            for i in 0..n.len as usize {
+                if let Err((_, c)) = n.child(i) {
+                    leaves += 1;
+                    leaf_tris += c as usize;
+                }
+            }
+        }
+        WideStats {
+            nodes: self.nodes.len(),
+            leaves,
+            mean_leaf: leaf_tris as f64 / leaves.max(1) as f64,
+            mean_children: children as f64 / self.nodes.len().max(1) as f64,
+            rotated_nodes: self.nodes.iter().filter(|n| n.rot != IDENTITY).count(),
+            bytes: self.nodes.len() * std::mem::size_of::<WideNode>()
+                + self.triangles.len() * (36 + 4),
+        }
+    }
+
+    /// Checks links (every node reached once, every triangle in exactly one leaf) and that
+    /// every child box holds every vertex under it, exactly by its definition.
+    pub fn validate(&self) -> Result<(), String> {
+        let nn = self.nodes.len();
+        let nt = self.triangles.len();
+        let mut seen_node = vec![false; nn];
+        let mut seen_tri = vec![false; nt];
+        // (node, the boxes that must hold its vertices: (node, lane) pairs on the path)
+        let mut stack: Vec<(u32, Vec<(u32, usize)>)> = vec![(0, Vec::new())];
+        if nn == 0 {
+            return Err("no nodes".into());
+        }
+        seen_node[0] = true;
+        let holds = |path: &[(u32, usize)], p: Vec3| -> Option<(u32, usize)> {
+            path.iter().copied().find(|&(n, lane)| {
+                let node = &self.nodes[n as usize];
+                let f = to_frame(&node.rot, self.origin, p);
+                (0..3).any(|a| {
+                    f[a] < node.planes[a][lane] as f64 || f[a] > node.planes[3 + a][lane] as f64
+                })
+            })
+        };
+        while let Some((i, path)) = stack.pop() {
+            let n = &self.nodes[i as usize];
+            if n.len == 0 || n.len > WIDTH as u32 {
+                return Err(format!("wide node {i}: {} children", n.len));
+            }
+            for lane in 0..n.len as usize {
+                let mut sub = path.clone();
+                sub.push((i, lane));
+                match n.child(lane) {
+                    Ok(c) => {
+                        if c as usize >= nn || seen_node[c as usize] {
+                            return Err(format!("wide node {i}: child {c} out of range or shared"));
+                        }
+                        seen_node[c as usize] = true;
+                        stack.push((c, sub));
+                    }
+                    Err((first, count)) => {
+                        let range = first as usize..(first + count) as usize;
+                        if range.end > nt {
+                            return Err(format!(
+                                "wide node {i}: triangles {range:?} out of range ({nt} stored)"
+                            ));
+                        }
+                        for (t, seen) in range.clone().zip(&mut seen_tri[range]) {
+                            if *seen {
+                                return Err(format!(
+                                    "wide node {i}: triangle {t} is in two leaves"
+                                ));
+                            }
+                            *seen = true;
+                            for &v in &self.triangles[t] {
+                                if let Some((bn, bl)) = holds(&sub, v) {
+                                    return Err(format!(
+                                        "wide node {bn}: child {bl}'s box does not hold vertex {v} of triangle {}",
+                                        self.prim_ids[t]
+                                    ));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(i) = seen_node.iter().position(|s| !s) {
+            return Err(format!("wide node {i} is not reachable from the root"));
+        }
+        if let Some(t) = seen_tri.iter().position(|s| !s) {
+            return Err(format!("stored triangle {t} is in no leaf"));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,195 @@
+//! Closest-hit and any-hit traversal of a [`WideBvh`]: the ray is rotated into each node's
+//! frame once, the four child boxes are slab-tested together, hit children are visited
+//! nearest first and anything farther than the best hit is skipped.
+
+use super::lanes::F4;
+use super::{decode, WideBvh, WideNode, LEAF};
+use crate::geom::{intersect_triangle, Hit, PreparedRay, Ray};
+use crate::traverse::{Counters, Stack};
+use glam::Vec3;
+
+/// Direction components smaller than this are replaced by it, so that 1/d is finite and
+/// the slab distances are never 0·∞ = NaN; a nearly parallel ray then gets huge but
+/// correctly ordered slab distances, which keeps the test conservative.
+const TINY: f32 = 1e-30;
+
+#[inline(always)]
+fn safe_inv(d: Vec3) -> Vec3 {
+    let fix = |x: f32| if x.abs() < TINY { TINY } else { x };
+    Vec3::ONE / Vec3::new(fix(d.x), fix(d.y), fix(d.z))
+}
+
+/// The ray in scene-centred coordinates, as every node's test needs it.
+struct Local {
+    /// Origin minus the hierarchy's origin.
+    o: Vec3,
+    /// Direction.
+    d: Vec3,
+    /// 1/d (with tiny components replaced) for the axis aligned case.
+    inv: Vec3,
+    /// Slab padding.
+    pad: f32,
+    tmin: f32,
+}
+
+/// Slab test of a node's children: a bit mask of children hit, and their entry distances.
+#[inline(always)]
+fn test_node<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32, [f32; 4]) {
+    let (o, inv) = if ROTATE {
+        let r = &n.rot;
+        let o = Vec3::new(r[0].dot(l.o), r[1].dot(l.o), r[2].dot(l.o));
+        let d = Vec3::new(r[0].dot(l.d), r[1].dot(l.d), r[2].dot(l.d));
+        (o, safe_inv(d))
+    } else {
+        (l.o, l.inv)
+    };
+    let mut near = F4::splat(l.tmin);
+    let mut far = F4::splat(tmax);
+    for a in 0..3 {
+        let inv_a = F4::splat(inv[a]);
+        // Slabs widened by the padding: lo − pad − o and hi + pad − o.
+        let t0 = F4::load(&n.planes[a])
+            .sub(F4::splat(o[a] + l.pad))
+            .mul(inv_a);
+        let t1 = F4::load(&n.planes[a + 3])
+            .sub(F4::splat(o[a] - l.pad))
+            .mul(inv_a);
+        near = near.max(t0.min(t1));
+        far = far.min(t0.max(t1));
+    }
+    let mask = near.le_mask(far) & ((1u32 << n.len) - 1);
+    (mask, near.to_array())
+}
+
+#[inline(always)]
+fn traverse<const ROTATE: bool, const ANY: bool>(
+    w: &WideBvh,
+    ray: &Ray,
+    c: &mut Counters,
+) -> Option<Hit> {
+    c.rays += 1;
+    let r = PreparedRay::new(ray).padded_for(&w.bounds);
+    let l = Local {
+        o: ray.origin - w.origin,
+        d: ray.dir,
+        inv: safe_inv(ray.dir),
+        pad: r.pad,
+        tmin: ray.tmin,
+    };
+    let mut best = Hit {
+        prim: u32::MAX,
+        t: ray.tmax,
+    };
+    let mut found = false;
+    let mut at_hit = (0u64, 0u64);
+    let mut stack = Stack::new();
+    stack.push((0, ray.tmin));
+    'pop: while let Some((popped, t)) = stack.pop() {
+        if t > best.t {
+            continue;
+        }
+        let mut cur = popped;
+        // Descend until a leaf: one hit child is taken without touching the stack, two
+        // push the farther, more push all but the nearest in order.
+        while cur & LEAF == 0 {
+            let n = &w.nodes[cur as usize];
+            c.node_tests += n.len as u64;
+            let (mut mask, near) = test_node::<ROTATE>(n, &l, best.t);
+            if mask == 0 {
+                continue 'pop;
+            }
+            let l0 = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if mask == 0 {
+                cur = n.child[l0];
+                continue;
+            }
+            let l1 = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if mask == 0 {
+                let (a, b) = if near[l0] <= near[l1] {
+                    (l0, l1)
+                } else {
+                    (l1, l0)
+                };
+                stack.push((n.child[b], near[b]));
+                cur = n.child[a];
+                continue;
+            }
+            // Three or four: insertion sort, nearest last, then push all but it.
+            let mut order = [(0f32, 0u32); 4];
+            order[0] = (near[l0], n.child[l0]);
+            let mut k = 1;
+            let mut insert = |e: (f32, u32), k: &mut usize| {
+                let mut j = *k;
+                while j > 0 && order[j - 1].0 < e.0 {
+                    order[j] = order[j - 1];
+                    j -= 1;
+                }
+                order[j] = e;
+                *k += 1;
+            };
+            insert((near[l1], n.child[l1]), &mut k);
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                insert((near[lane], n.child[lane]), &mut k);
+            }
+            for &(t, cr) in &order[..k - 1] {
+                stack.push((cr, t));
+            }
+            cur = order[k - 1].1;
+        }
+        let Err((first, count)) = decode(cur) else {
+            unreachable!("the loop above ends at a leaf")
+        };
+        // Equal distances stay eligible so ties resolve to the smaller triangle number.
+        let tmax = if found { best.t.next_up() } else { ray.tmax };
+        for i in first..first + count {
+            c.tri_tests += 1;
+            if let Some(t) = intersect_triangle(&r, &w.triangles[i as usize], tmax) {
+                let prim = w.prim_ids[i as usize];
+                if ANY {
+                    return Some(Hit { prim, t });
+                }
+                if !found || best.is_beaten_by(prim, t) {
+                    best = Hit { prim, t };
+                    found = true;
+                    at_hit = (c.node_tests, c.tri_tests);
+                }
+            }
+        }
+    }
+    if found {
+        c.node_tests_after_hit += c.node_tests - at_hit.0;
+        c.tri_tests_after_hit += c.tri_tests - at_hit.1;
+    }
+    found.then_some(best)
+}
+
+impl WideBvh {
+    fn dispatch<const ANY: bool>(&self, ray: &Ray, c: &mut Counters) -> Option<Hit> {
+        if self.rotated {
+            traverse::<true, ANY>(self, ray, c)
+        } else {
+            traverse::<false, ANY>(self, ray, c)
+        }
+    }
+
+    /// The closest hit with `tmin < t < tmax`; ties go to the smaller triangle number.
+    pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        self.dispatch::<false>(ray, &mut Counters::default())
+    }
+
+    /// [`WideBvh::intersect`], adding the work done to `counters` (a node visit counts
+    /// one test per child box).
+    pub fn intersect_with(&self, ray: &Ray, counters: &mut Counters) -> Option<Hit> {
+        self.dispatch::<false>(ray, counters)
+    }
+
+    /// Whether anything is hit with `tmin < t < tmax` (shadow rays).
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.dispatch::<true>(ray, &mut Counters::default())
+            .is_some()
+    }
+}

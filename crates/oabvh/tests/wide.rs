@@ -1,0 +1,164 @@
+//! The 4-wide tracing form: exact hits under every collapse setting, boxes that validation
+//! checks (and that it rejects when shrunk), small and refused inputs.
+//! (Every real-mesh and generated-mesh test in `real_meshes.rs` and `generated.rs` also
+//! checks the default wide form against brute force.)
+
+mod common;
+use common::*;
+use oabvh::glam::Vec3;
+use oabvh::mesh::{corrugated_roof, random_soup, RoofParams};
+use oabvh::rays::{random_rays, Camera};
+use oabvh::wide::MAX_LEAF;
+use oabvh::{build, BuildOptions, Builder, Counters, HullKind, Mesh, WideBvh, WideOptions};
+
+fn rays_for(mesh: &Mesh) -> Vec<oabvh::Ray> {
+    let mut rays = random_rays(mesh, 30_000, 9);
+    rays.extend(Camera::primary(&mesh.bounds()).rays(48, 48));
+    rays.extend(Camera::inside(&mesh.bounds()).rays(48, 48));
+    rays
+}
+
+/// Hits equal brute force for leaf limits 1 to 16 and cheap or dear triangles, on thin
+/// slanted geometry and on a soup, with both hulls.
+#[test]
+fn every_collapse_setting_is_exact() {
+    let meshes = [
+        corrugated_roof(RoofParams::default()),
+        random_soup(2000, 3, 10.0, 1.5),
+        repo_mesh("teapot.obj"),
+    ];
+    for mesh in &meshes {
+        let rays = rays_for(mesh);
+        let truth = brute_hits(mesh, &rays);
+        assert!(truth.iter().any(|h| h.is_some()) && truth.iter().any(|h| h.is_none()));
+        for hull in [HullKind::Obb, HullKind::Aabb] {
+            let bvh = build(mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
+            for (max_leaf, tri_cost) in [(1, 1.0), (4, 0.5), (4, 2.0), (MAX_LEAF, 0.25)] {
+                let w = WideBvh::new(&bvh, &WideOptions { max_leaf, tri_cost }).unwrap();
+                w.validate().unwrap();
+                let s = w.stats();
+                assert!(s.mean_leaf <= max_leaf as f64 && s.mean_children <= 4.0);
+                if max_leaf == 1 {
+                    assert_eq!(s.leaves, mesh.len(), "one triangle per leaf");
+                }
+                assert_eq!(hull == HullKind::Obb, s.rotated_nodes > 0, "{hull}");
+                let mut c = Counters::default();
+                for (i, (r, want)) in rays.iter().zip(&truth).enumerate() {
+                    let got = w.intersect_with(r, &mut c);
+                    assert_eq!(
+                        got, *want,
+                        "{} {hull} leaf ≤ {max_leaf}: ray {i} {r:?}",
+                        mesh.name
+                    );
+                    assert_eq!(w.occluded(r), want.is_some());
+                }
+                assert_eq!(c.rays, rays.len() as u64);
+                assert!(c.node_tests >= c.rays && c.tri_tests > 0);
+            }
+        }
+    }
+}
+
+/// Bigger leaves trade node tests for triangle tests, as the SAH intends.
+#[test]
+fn bigger_leaves_mean_fewer_node_tests() {
+    let mesh = repo_mesh("bunny-small.obj");
+    let bvh = build(&mesh, &BuildOptions::new(Builder::Sah, HullKind::Aabb)).unwrap();
+    let rays = rays_for(&mesh);
+    let count = |max_leaf| {
+        let w = WideBvh::new(
+            &bvh,
+            &WideOptions {
+                max_leaf,
+                tri_cost: 0.25,
+            },
+        )
+        .unwrap();
+        let mut c = Counters::default();
+        rays.iter().for_each(|r| {
+            w.intersect_with(r, &mut c);
+        });
+        (c.node_tests, c.tri_tests, w.stats().nodes)
+    };
+    let (n1, t1, nodes1) = count(1);
+    let (n8, t8, nodes8) = count(8);
+    assert!(nodes8 < nodes1, "{nodes8} vs {nodes1} nodes");
+    assert!(n8 < n1 && t8 > t1, "nodes {n1}→{n8}, triangles {t1}→{t8}");
+}
+
+/// Validation is not a formality: a child box shrunk by a little fails it.
+#[test]
+fn validation_catches_a_shrunk_box() {
+    let mesh = repo_mesh("teapot.obj");
+    for hull in [HullKind::Obb, HullKind::Aabb] {
+        let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
+        let mut w = WideBvh::from_bvh(&bvh).unwrap();
+        w.validate().unwrap();
+        let (lo, hi) = w.nodes[3].child_bounds(0);
+        assert!(lo.cmple(hi).all());
+        w.nodes[3].planes[4][0] -= 0.01 * (hi.y - lo.y).max(1e-3);
+        let e = w.validate().unwrap_err();
+        assert!(e.contains("wide node 3: child 0's box"), "{e}");
+    }
+}
+
+/// One, two and three triangles: the root's whole subtree is one leaf.
+#[test]
+fn tiny_meshes() {
+    for n in 1..=3usize {
+        let positions: Vec<Vec3> = (0..n)
+            .flat_map(|i| {
+                let z = i as f32;
+                [
+                    Vec3::new(0.0, 0.0, z),
+                    Vec3::new(1.0, 0.0, z),
+                    Vec3::new(0.0, 1.0, z),
+                ]
+            })
+            .collect();
+        let tris = (0..n as u32)
+            .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+            .collect();
+        let mesh = Mesh::new("tiny", positions, tris).unwrap();
+        for hull in [HullKind::Obb, HullKind::Aabb] {
+            let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
+            let w = WideBvh::from_bvh(&bvh).unwrap();
+            w.validate().unwrap();
+            let r = oabvh::Ray::new(Vec3::new(0.2, 0.2, -1.0), Vec3::Z);
+            let hit = w.intersect(&r).expect("the first triangle is in the way");
+            assert_eq!((hit.prim, hit.t), (0, 1.0));
+            let miss = oabvh::Ray::new(Vec3::new(2.0, 2.0, -1.0), Vec3::Z);
+            assert_eq!(w.intersect(&miss), None);
+        }
+    }
+}
+
+/// Settings and hierarchies it cannot represent are refused with a reason.
+#[test]
+fn refusals() {
+    let mesh = repo_mesh("teapot.obj");
+    let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Aabb)).unwrap();
+    for max_leaf in [0, MAX_LEAF + 1] {
+        let e = WideBvh::new(
+            &bvh,
+            &WideOptions {
+                max_leaf,
+                tri_cost: 1.0,
+            },
+        )
+        .unwrap_err();
+        assert!(e.contains("at most"), "{e}");
+    }
+    // A binary hierarchy with one leaf of all 992 triangles.
+    let big_leaf = oabvh::Bvh {
+        nodes: vec![oabvh::Node {
+            first: 0,
+            count: bvh.triangles.len() as u32,
+        }],
+        hulls: oabvh::Hulls::Aabb(vec![bvh.bounds]),
+        ..bvh.clone()
+    };
+    big_leaf.validate(&mesh).unwrap();
+    let e = WideBvh::from_bvh(&big_leaf).unwrap_err();
+    assert!(e.contains("binary leaf 0 holds 992 triangles"), "{e}");
+}
