@@ -16,7 +16,7 @@ trait Tracer {
     fn closest(&self, ray: &Ray) -> Option<(u32, f32)>;
 }
 
-struct Oabvh(oabvh::Bvh);
+struct Oabvh(oabvh::WideBvh);
 
 impl Tracer for Oabvh {
     fn closest(&self, r: &Ray) -> Option<(u32, f32)> {
@@ -300,7 +300,10 @@ fn main() {
         type Make<'a> = Box<dyn Fn() -> Box<dyn Tracer> + 'a>;
         let oab = |b: Builder, h: HullKind| -> Make {
             let m = &mesh;
-            Box::new(move || Box::new(Oabvh(build(m, &BuildOptions::new(b, h)).unwrap())))
+            Box::new(move || {
+                let bvh = build(m, &BuildOptions::new(b, h)).unwrap();
+                Box::new(Oabvh(oabvh::WideBvh::from_bvh(&bvh).unwrap()))
+            })
         };
         let emb = |q: embree3::BuildQuality| -> Make {
             let (m, d) = (&mesh, &device);

@@ -5,7 +5,7 @@ use crate::{load_mesh, set_threads};
 use clap::Args;
 use oabvh::rays::{standard_rays, RAY_SETS};
 use oabvh::traverse::{Counters, TraceOptions};
-use oabvh::{build, BuildOptions, Builder, Bvh, HullKind, Ray};
+use oabvh::{build, BuildOptions, Builder, Bvh, Hit, HullKind, Ray, WideBvh};
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 use std::path::PathBuf;
@@ -35,6 +35,41 @@ pub struct BenchArgs {
     /// Worker threads for "all threads" figures and builds (default: all cores)
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     threads: Option<u32>,
+    /// What is traced: the 4-wide hierarchy made from each build (its collapse is part of
+    /// the build time), or the binary hierarchy itself
+    #[arg(long, default_value = "wide")]
+    traversal: Traversal,
+}
+
+/// Which form of a hierarchy `bench` traces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Traversal {
+    /// 4-wide nodes sharing one frame, SIMD child tests, SAH leaves (the default).
+    Wide,
+    /// The binary hierarchy, one triangle per leaf.
+    Binary,
+}
+
+/// The structure a set is traced through.
+enum Tracer<'a> {
+    Binary(&'a Bvh),
+    Wide(&'a WideBvh),
+}
+
+impl Tracer<'_> {
+    #[inline]
+    fn intersect(&self, r: &Ray) -> Option<Hit> {
+        match self {
+            Tracer::Binary(b) => b.intersect(r),
+            Tracer::Wide(w) => w.intersect(r),
+        }
+    }
+    fn intersect_with(&self, r: &Ray, c: &mut Counters) -> Option<Hit> {
+        match self {
+            Tracer::Binary(b) => b.intersect_with(r, TraceOptions::default(), c),
+            Tracer::Wide(w) => w.intersect_with(r, c),
+        }
+    }
 }
 
 struct SetResult {
@@ -60,11 +95,11 @@ fn best_rate(rays: usize, mut pass: impl FnMut()) -> f64 {
     rays as f64 / best.max(1e-9) / 1e6
 }
 
-fn trace_set(bvh: &Bvh, rays: &[Ray]) -> SetResult {
+fn trace_set(bvh: &Tracer, rays: &[Ray]) -> SetResult {
     // Counted once; timed without counters, as a user would trace.
     let mut counters = Counters::default();
     for r in rays {
-        bvh.intersect_with(r, TraceOptions::default(), &mut counters);
+        bvh.intersect_with(r, &mut counters);
     }
     let mrays_1 = best_rate(rays.len(), || {
         for r in rays {
@@ -92,8 +127,8 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     let mut out = Vec::new();
     if !a.json {
         println!(
-            "SPEC.md ray sets at {0}x{0}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
-            a.res
+            "SPEC.md ray sets at {0}x{0}, {1:?} traversal; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
+            a.res, a.traversal
         );
         println!();
         println!("| mesh | triangles | builder+hull | build ms | SAH cost | set | rays | node tests | tri tests | Mrays/s 1 thread | Mrays/s {threads} threads |");
@@ -121,15 +156,31 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                     continue;
                 }
                 let mut times = Vec::new();
-                let mut bvh = None;
+                let mut wide_times = Vec::new();
+                let mut built = None;
                 for _ in 0..a.builds {
                     let t = Instant::now();
-                    bvh = Some(build(&mesh, &opts).map_err(|e| format!("{name}: {e}"))?);
+                    let bvh = build(&mesh, &opts).map_err(|e| format!("{name}: {e}"))?;
+                    let binary_ms = t.elapsed().as_secs_f64() * 1e3;
+                    let wide = match a.traversal {
+                        Traversal::Wide => {
+                            Some(WideBvh::from_bvh(&bvh).map_err(|e| format!("{name}: {e}"))?)
+                        }
+                        Traversal::Binary => None,
+                    };
                     times.push(t.elapsed().as_secs_f64() * 1e3);
+                    wide_times.push(t.elapsed().as_secs_f64() * 1e3 - binary_ms);
+                    built = Some((bvh, wide));
                 }
                 times.sort_by(f64::total_cmp);
+                wide_times.sort_by(f64::total_cmp);
                 let build_ms = times[times.len() / 2];
-                let bvh = bvh.expect("at least one build");
+                let collapse_ms = wide_times[wide_times.len() / 2];
+                let (bvh, wide) = built.expect("at least one build");
+                let tracer = match &wide {
+                    Some(w) => Tracer::Wide(w),
+                    None => Tracer::Binary(&bvh),
+                };
                 let stats = bvh.stats();
                 // The ray sets are exact (hits equal brute force), so they are made once
                 // per mesh, with the first hierarchy.
@@ -141,7 +192,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                 });
                 let mut rays = Map::new();
                 for (set, rs) in sets.iter() {
-                    let r = trace_set(&bvh, rs);
+                    let r = trace_set(&tracer, rs);
                     let (nt, tt) = (
                         r.counters.node_tests_per_ray(),
                         r.counters.tri_tests_per_ray(),
@@ -171,6 +222,11 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                     "builder": builder.name(),
                     "hull": hull.name(),
                     "build_ms": build_ms,
+                    "collapse_ms": collapse_ms,
+                    "traversal": match a.traversal {
+                        Traversal::Wide => "wide4",
+                        Traversal::Binary => "binary",
+                    },
                     "sah_cost": stats.sah_cost,
                     "threads": threads,
                     "res": a.res,

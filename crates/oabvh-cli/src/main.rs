@@ -139,9 +139,14 @@ struct TraceArgs {
     /// Print a JSON line of statistics to stderr
     #[arg(long)]
     stats: bool,
-    /// Begin each ray with the descent to the node holding its origin
+    /// Begin each ray with the descent to the node holding its origin (a phase of the
+    /// binary traversal: implies --traversal binary)
     #[arg(long)]
     push_to_origin: bool,
+    /// What is traced: the 4-wide hierarchy made from the build (the fast default), or
+    /// the binary hierarchy itself
+    #[arg(long, default_value = "wide")]
+    traversal: bench::Traversal,
 }
 
 pub(crate) fn set_threads(threads: Option<u32>) -> Result<usize, String> {
@@ -260,12 +265,24 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
         push_to_origin: a.push_to_origin,
         ..Default::default()
     };
+    // Collapsing into the wide form is part of the build, timed with it.
+    let t = Instant::now();
+    let wide = if a.traversal == bench::Traversal::Wide && !a.push_to_origin {
+        Some(oabvh::WideBvh::from_bvh(&bvh).map_err(|e| format!("{}: {e}", a.mesh.display()))?)
+    } else {
+        None
+    };
+    let build_ms = build_ms + t.elapsed().as_secs_f64() * 1e3;
     let t = Instant::now();
     let results: Vec<(Option<oabvh::Hit>, Counters)> = rays
         .par_iter()
         .map(|r| {
             let mut c = Counters::default();
-            (bvh.intersect_with(r, opts, &mut c), c)
+            let hit = match &wide {
+                Some(w) => w.intersect_with(r, &mut c),
+                None => bvh.intersect_with(r, opts, &mut c),
+            };
+            (hit, c)
         })
         .collect();
     let trace_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -294,6 +311,7 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
             "threads": threads,
             "hull": bvh.hull_kind().name(),
             "builder": if a.bvh.is_some() { "file" } else { a.common.builder.name() },
+            "traversal": if wide.is_some() { "wide4" } else { "binary" },
         });
         eprintln!("{v}");
     }

@@ -100,7 +100,12 @@ fn trace_matches_brute_force_and_reports_stats() {
     std::fs::write(&ray_file, &text).unwrap();
     let parsed = oabvh::rays::parse_rays("rays", &text).unwrap();
     let tris = mesh.prepared_triangles();
-    for hull in ["obb", "aabb"] {
+    for (hull, traversal) in [
+        ("obb", "wide"),
+        ("aabb", "wide"),
+        ("obb", "binary"),
+        ("aabb", "binary"),
+    ] {
         let out = oabvh(&[
             "trace",
             &teapot(),
@@ -108,6 +113,8 @@ fn trace_matches_brute_force_and_reports_stats() {
             ray_file.to_str().unwrap(),
             "--hull",
             hull,
+            "--traversal",
+            traversal,
             "--stats",
         ]);
         assert!(
@@ -150,6 +157,12 @@ fn trace_matches_brute_force_and_reports_stats() {
             assert!(stats.get(key).is_some(), "missing {key}: {stats}");
         }
         assert_eq!(stats["rays"], rays.len());
+        let want = if traversal == "wide" {
+            "wide4"
+        } else {
+            "binary"
+        };
+        assert_eq!(stats["traversal"], want);
         assert!(
             stats["tri_tests_per_ray"].as_f64().unwrap() < 100.0,
             "{stats}"
@@ -424,14 +437,17 @@ fn bench_json_has_the_spec_keys_and_true_counts() {
     )
     .unwrap();
     let rays = oabvh::rays::standard_rays("inside", &mesh, &bvh, 16).unwrap();
+    // The default traversal is the wide form's.
+    let wide = oabvh::WideBvh::from_bvh(&bvh).unwrap();
     let mut c = Counters::default();
     for r in &rays {
-        bvh.intersect_with(r, Default::default(), &mut c);
+        wide.intersect_with(r, &mut c);
     }
     let e = arr
         .iter()
         .find(|e| e["builder"] == "sah" && e["hull"] == "aabb")
         .unwrap();
+    assert_eq!(e["traversal"], "wide4");
     assert_eq!(
         e["rays"]["inside"]["node_tests_per_ray"].as_f64().unwrap(),
         c.node_tests_per_ray()
@@ -439,6 +455,33 @@ fn bench_json_has_the_spec_keys_and_true_counts() {
     assert_eq!(
         e["rays"]["inside"]["tri_tests_per_ray"].as_f64().unwrap(),
         c.tri_tests_per_ray()
+    );
+    // --traversal binary counts the binary hierarchy's tests.
+    let out = oabvh(&[
+        "bench",
+        &teapot(),
+        "--json",
+        "--res",
+        "16",
+        "--builder",
+        "sah",
+        "--hull",
+        "aabb",
+        "--traversal",
+        "binary",
+    ]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut c = Counters::default();
+    for r in &rays {
+        bvh.intersect_with(r, Default::default(), &mut c);
+    }
+    assert_eq!(v[0]["traversal"], "binary");
+    assert_eq!(
+        v[0]["rays"]["inside"]["node_tests_per_ray"]
+            .as_f64()
+            .unwrap(),
+        c.node_tests_per_ray()
     );
     // The table names every configuration.
     let out = oabvh(&["bench", &teapot(), "--res", "8", "--builder", "ploc"]);
