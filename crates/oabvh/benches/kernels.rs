@@ -1,5 +1,6 @@
 //! Micro-benchmarks of the hot kernels: the AABB and OBB slab tests, the watertight
-//! triangle test, and whole traversals (closest hit) on the bunny and the roof.
+//! triangle test, and whole traversals (closest hit, wide and binary) on the bunny and the
+//! roof.
 //!
 //! `cargo bench -p oabvh --bench kernels` (the shared meshes from `$OABVH_MESHES`, default
 //! `../shared/meshes`; the teapot and the generated roof always).
@@ -8,7 +9,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughpu
 use oabvh::geom::{intersect_triangle, PreparedRay};
 use oabvh::mesh::{corrugated_roof, RoofParams};
 use oabvh::rays::{random_rays, standard_rays};
-use oabvh::{build, BuildOptions, Builder, HullKind, Hulls, Mesh};
+use oabvh::{build, BuildOptions, Builder, HullKind, Hulls, Mesh, WideBvh};
 use std::hint::black_box;
 
 /// A few thousand rays and hulls or triangles of a real hierarchy, paired up.
@@ -95,7 +96,17 @@ fn traversal(c: &mut Criterion) {
             let mut rays = standard_rays("primary", mesh, &bvh, 64).unwrap();
             rays.extend(standard_rays("diffuse", mesh, &bvh, 64).unwrap());
             g.throughput(Throughput::Elements(rays.len() as u64));
-            g.bench_function(format!("{name} {builder}+{hull}"), |b| {
+            let wide = WideBvh::from_bvh(&bvh).unwrap();
+            g.bench_function(format!("{name} {builder}+{hull} wide"), |b| {
+                b.iter(|| {
+                    let mut hits = 0u32;
+                    for r in &rays {
+                        hits += wide.intersect(r).is_some() as u32;
+                    }
+                    black_box(hits)
+                })
+            });
+            g.bench_function(format!("{name} {builder}+{hull} binary"), |b| {
                 b.iter_batched(
                     || (),
                     |_| {

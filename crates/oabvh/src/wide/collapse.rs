@@ -1,14 +1,14 @@
 //! Binary → 4-wide: SAH leaf choice, child selection, one frame per node, exact boxes.
 
-use super::{leaf_ref, to_frame, WideBvh, WideNode, WideOptions, MAX_LEAF, MAX_TRIANGLES, WIDTH};
+use super::{leaf_ref, WideBvh, WideNode, WideOptions, MAX_LEAF, MAX_TRIANGLES, WIDTH};
 use crate::bvh::{Bvh, HullKind, Hulls};
 use crate::geom::rotations::{Frame, IDENTITY};
-use glam::{DVec3, Vec3};
+use glam::{DVec3, Vec3, Vec3A};
 use rayon::prelude::*;
 
 /// Largest subtree whose frame-choice estimate scans its vertices rather than bounding
 /// it by its children's hulls.
-const SCAN_ESTIMATE: u32 = 16;
+const SCAN_ESTIMATE: u32 = 4;
 
 /// Per binary node: its range of stored triangles (subtrees are contiguous in leaf order).
 fn ranges(bvh: &Bvh) -> Vec<(u32, u32)> {
@@ -140,18 +140,30 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     Ok(finish(bvh, plans, &ranges))
 }
 
-/// Interval of a set of points along the frame's axes, in f64.
+/// Interval of a set of points along the frame's axes, containing their exact frame
+/// coordinates (`to_frame`, as validation evaluates them).
+///
+/// Computed in f32 SIMD: `p − c` rounds by ε|p − c| per component and each dot product
+/// by γ₃ Σ|rᵢ dᵢ| ≤ 3.0001ε|p − c|₁ (unit rows), so every coordinate is within 4.01ε of
+/// the largest |p − c|₁ of its exact value, and turning the bounds into f32 planes rounds
+/// by ε more. Widening by 8ε of that magnitude covers all of it.
 fn scan(frame: &Frame, c: Vec3, tris: &[[Vec3; 3]]) -> (DVec3, DVec3) {
-    let mut lo = DVec3::INFINITY;
-    let mut hi = DVec3::NEG_INFINITY;
+    let [r0, r1, r2] = frame.map(Vec3A::from);
+    let c = Vec3A::from(c);
+    let mut lo = Vec3A::INFINITY;
+    let mut hi = Vec3A::NEG_INFINITY;
+    let mut mag = 0f32;
     for t in tris {
         for &v in t {
-            let f = to_frame(frame, c, v);
+            let d = Vec3A::from(v) - c;
+            let f = Vec3A::new(r0.dot(d), r1.dot(d), r2.dot(d));
             lo = lo.min(f);
             hi = hi.max(f);
+            mag = mag.max(d.abs().element_sum());
         }
     }
-    (lo, hi)
+    let pad = Vec3A::splat(8.0 * crate::geom::EPS * mag + f32::MIN_POSITIVE);
+    ((lo - pad).as_dvec3(), (hi + pad).as_dvec3())
 }
 
 fn area(lo: DVec3, hi: DVec3) -> f64 {
