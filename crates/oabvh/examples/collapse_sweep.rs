@@ -1,8 +1,9 @@
 //! Sweeps the wide collapse settings on one mesh: for each `max_leaf,tri_cost` pair, the
 //! collapse time, node and leaf figures, tests per `diffuse` ray (256×256) and the rate on
-//! one thread (best of three passes).
+//! one thread (best of ten passes).
 //!
 //! `cargo run --release -p oabvh --example collapse_sweep -- MESH ploc obb 1,1 4,1 8,0.5`
+//! (`PLOC_RADIUS=16` to change the PLOC search radius)
 use oabvh::rays::standard_rays;
 use oabvh::*;
 use std::time::Instant;
@@ -11,7 +12,17 @@ fn main() {
     let mesh = Mesh::load(std::path::Path::new(&args[1])).unwrap();
     let builder: Builder = args[2].parse().unwrap();
     let hull: HullKind = args[3].parse().unwrap();
-    let bvh = build(&mesh, &BuildOptions::new(builder, hull)).unwrap();
+    let mut bopts = BuildOptions::new(builder, hull);
+    if let Ok(r) = std::env::var("PLOC_RADIUS") {
+        bopts.ploc_radius = r.parse().unwrap();
+    }
+    let t = Instant::now();
+    let bvh = build(&mesh, &bopts).unwrap();
+    println!(
+        "build {:.1} ms (PLOC radius {})",
+        t.elapsed().as_secs_f64() * 1e3,
+        bopts.ploc_radius
+    );
     let rays = standard_rays("diffuse", &mesh, &bvh, 256).unwrap();
     for spec in &args[4..] {
         let v: Vec<f32> = spec.split(',').map(|x| x.parse().unwrap()).collect();
@@ -27,7 +38,7 @@ fn main() {
             w.intersect_with(r, &mut c);
         }
         let mut best = f64::INFINITY;
-        for _ in 0..3 {
+        for _ in 0..10 {
             let t = Instant::now();
             for r in &rays {
                 std::hint::black_box(w.intersect(r));

@@ -101,6 +101,76 @@ impl Stack {
     }
 }
 
+/// The closest hit so far, shared by the binary and the wide traversal: the leaf loop,
+/// its tie rule, and when the final hit was found (for the climb-out counts).
+pub(crate) struct Closest {
+    /// Best hit so far; its `t` culls everything farther (`ray.tmax` before any hit).
+    pub(crate) hit: Hit,
+    found: bool,
+    at_hit: (u64, u64),
+    tmax: f32,
+}
+
+impl Closest {
+    #[inline(always)]
+    pub(crate) fn new(ray: &Ray) -> Self {
+        Self {
+            hit: Hit {
+                prim: u32::MAX,
+                t: ray.tmax,
+            },
+            found: false,
+            at_hit: (0, 0),
+            tmax: ray.tmax,
+        }
+    }
+
+    /// Tests stored triangles `first..first + count`. For an any-hit query (`ANY`),
+    /// returns the first hit found.
+    #[inline(always)]
+    pub(crate) fn test_leaf<const ANY: bool>(
+        &mut self,
+        r: &PreparedRay,
+        tris: &[[Vec3; 3]],
+        prims: &[u32],
+        first: u32,
+        count: u32,
+        c: &mut Counters,
+    ) -> Option<Hit> {
+        // Equal distances stay eligible so ties resolve to the smaller triangle number.
+        let tmax = if self.found {
+            self.hit.t.next_up()
+        } else {
+            self.tmax
+        };
+        for i in first..first + count {
+            c.tri_tests += 1;
+            if let Some(t) = intersect_triangle(r, &tris[i as usize], tmax) {
+                let prim = prims[i as usize];
+                if ANY {
+                    return Some(Hit { prim, t });
+                }
+                if !self.found || self.hit.is_beaten_by(prim, t) {
+                    self.hit = Hit { prim, t };
+                    self.found = true;
+                    self.at_hit = (c.node_tests, c.tri_tests);
+                }
+            }
+        }
+        None
+    }
+
+    /// The closest hit, adding the climb-out counts.
+    #[inline(always)]
+    pub(crate) fn finish(self, c: &mut Counters) -> Option<Hit> {
+        if self.found {
+            c.node_tests_after_hit += c.node_tests - self.at_hit.0;
+            c.tri_tests_after_hit += c.tri_tests - self.at_hit.1;
+        }
+        self.found.then_some(self.hit)
+    }
+}
+
 struct View<'a, H> {
     nodes: &'a [Node],
     hulls: &'a [H],
@@ -118,13 +188,7 @@ fn traverse<H: Hull, const ANY: bool>(
 ) -> Option<Hit> {
     c.rays += 1;
     let r = PreparedRay::new(ray).padded_for(v.bounds);
-    let mut best = Hit {
-        prim: u32::MAX,
-        t: ray.tmax,
-    };
-    let mut found = false;
-    // Counts when the final closest hit was found, for the climb-out figures.
-    let mut at_hit = (0u64, 0u64);
+    let mut best = Closest::new(ray);
     let mut node = opts.root;
     c.node_tests += 1;
     v.hulls.get(node as usize)?.intersect(&r, ray.tmax)?;
@@ -154,27 +218,14 @@ fn traverse<H: Hull, const ANY: bool>(
     'outer: loop {
         let n = v.nodes[node as usize];
         if n.is_leaf() {
-            // Equal distances stay eligible so ties resolve to the smaller triangle number.
-            let tmax = if found { best.t.next_up() } else { ray.tmax };
-            for i in n.first..n.first + n.count {
-                c.tri_tests += 1;
-                if let Some(t) = intersect_triangle(&r, &v.tris[i as usize], tmax) {
-                    let prim = v.prims[i as usize];
-                    if ANY {
-                        return Some(Hit { prim, t });
-                    }
-                    if !found || best.is_beaten_by(prim, t) {
-                        best = Hit { prim, t };
-                        found = true;
-                        at_hit = (c.node_tests, c.tri_tests);
-                    }
-                }
+            if let Some(h) = best.test_leaf::<ANY>(&r, v.tris, v.prims, n.first, n.count, c) {
+                return Some(h);
             }
         } else {
             let (a, b) = (n.first, n.first + 1);
             c.node_tests += 2;
-            let ta = v.hulls[a as usize].intersect(&r, best.t);
-            let tb = v.hulls[b as usize].intersect(&r, best.t);
+            let ta = v.hulls[a as usize].intersect(&r, best.hit.t);
+            let tb = v.hulls[b as usize].intersect(&r, best.hit.t);
             match (ta, tb) {
                 (Some(x), Some(y)) => {
                     if x <= y {
@@ -201,22 +252,18 @@ fn traverse<H: Hull, const ANY: bool>(
             if e & UNTESTED != 0 {
                 let id = e & !UNTESTED;
                 c.node_tests += 1;
-                if v.hulls[id as usize].intersect(&r, best.t).is_some() {
+                if v.hulls[id as usize].intersect(&r, best.hit.t).is_some() {
                     node = id;
                     continue 'outer;
                 }
-            } else if t <= best.t {
+            } else if t <= best.hit.t {
                 node = e;
                 continue 'outer;
             }
         }
         break;
     }
-    if found {
-        c.node_tests_after_hit += c.node_tests - at_hit.0;
-        c.tri_tests_after_hit += c.tri_tests - at_hit.1;
-    }
-    found.then_some(best)
+    best.finish(c)
 }
 
 impl Bvh {

@@ -4,8 +4,8 @@
 
 use super::lanes::F4;
 use super::{decode, WideBvh, WideNode, LEAF};
-use crate::geom::{intersect_triangle, Hit, PreparedRay, Ray};
-use crate::traverse::{Counters, Stack};
+use crate::geom::{Hit, PreparedRay, Ray};
+use crate::traverse::{Closest, Counters, Stack};
 use glam::Vec3;
 
 /// Direction components smaller than this are replaced by it, so that 1/d is finite and
@@ -76,16 +76,11 @@ fn traverse<const ROTATE: bool, const ANY: bool>(
         pad: r.pad,
         tmin: ray.tmin,
     };
-    let mut best = Hit {
-        prim: u32::MAX,
-        t: ray.tmax,
-    };
-    let mut found = false;
-    let mut at_hit = (0u64, 0u64);
+    let mut best = Closest::new(ray);
     let mut stack = Stack::new();
     stack.push((0, ray.tmin));
     'pop: while let Some((popped, t)) = stack.pop() {
-        if t > best.t {
+        if t > best.hit.t {
             continue;
         }
         let mut cur = popped;
@@ -94,7 +89,7 @@ fn traverse<const ROTATE: bool, const ANY: bool>(
         while cur & LEAF == 0 {
             let n = &w.nodes[cur as usize];
             c.node_tests += n.len as u64;
-            let (mut mask, near) = test_node::<ROTATE>(n, &l, best.t);
+            let (mut mask, near) = test_node::<ROTATE>(n, &l, best.hit.t);
             if mask == 0 {
                 continue 'pop;
             }
@@ -143,28 +138,11 @@ fn traverse<const ROTATE: bool, const ANY: bool>(
         let Err((first, count)) = decode(cur) else {
             unreachable!("the loop above ends at a leaf")
         };
-        // Equal distances stay eligible so ties resolve to the smaller triangle number.
-        let tmax = if found { best.t.next_up() } else { ray.tmax };
-        for i in first..first + count {
-            c.tri_tests += 1;
-            if let Some(t) = intersect_triangle(&r, &w.triangles[i as usize], tmax) {
-                let prim = w.prim_ids[i as usize];
-                if ANY {
-                    return Some(Hit { prim, t });
-                }
-                if !found || best.is_beaten_by(prim, t) {
-                    best = Hit { prim, t };
-                    found = true;
-                    at_hit = (c.node_tests, c.tri_tests);
-                }
-            }
+        if let Some(h) = best.test_leaf::<ANY>(&r, &w.triangles, &w.prim_ids, first, count, c) {
+            return Some(h);
         }
     }
-    if found {
-        c.node_tests_after_hit += c.node_tests - at_hit.0;
-        c.tri_tests_after_hit += c.tri_tests - at_hit.1;
-    }
-    found.then_some(best)
+    best.finish(c)
 }
 
 impl WideBvh {
