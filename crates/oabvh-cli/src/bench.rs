@@ -35,7 +35,7 @@ pub struct BenchArgs {
     /// Worker threads for "all threads" figures and builds (default: all cores)
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     threads: Option<u32>,
-    /// What is traced: the 4-wide hierarchy made from each build (its collapse is part of
+    /// What is traced: the 8-wide hierarchy made from each build (its collapse is part of
     /// the build time), or the binary hierarchy itself
     #[arg(long, default_value = "wide")]
     traversal: Traversal,
@@ -44,7 +44,7 @@ pub struct BenchArgs {
 /// Which form of a hierarchy `bench` traces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Traversal {
-    /// 4-wide nodes sharing one frame, SIMD child tests, SAH leaves (the default).
+    /// 8-wide nodes sharing one frame, SIMD child tests, SAH leaves (the default).
     Wide,
     /// The binary hierarchy, one triangle per leaf.
     Binary,
@@ -224,7 +224,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                     "build_ms": build_ms,
                     "collapse_ms": collapse_ms,
                     "traversal": match a.traversal {
-                        Traversal::Wide => "wide4",
+                        Traversal::Wide => "wide8",
                         Traversal::Binary => "binary",
                     },
                     "sah_cost": stats.sah_cost,

@@ -143,7 +143,7 @@ struct TraceArgs {
     /// binary traversal: implies --traversal binary)
     #[arg(long)]
     push_to_origin: bool,
-    /// What is traced: the 4-wide hierarchy made from the build (the fast default), or
+    /// What is traced: the 8-wide hierarchy made from the build (the fast default), or
     /// the binary hierarchy itself
     #[arg(long, default_value = "wide")]
     traversal: bench::Traversal,
@@ -311,7 +311,7 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
             "threads": threads,
             "hull": bvh.hull_kind().name(),
             "builder": if a.bvh.is_some() { "file" } else { a.common.builder.name() },
-            "traversal": if wide.is_some() { "wide4" } else { "binary" },
+            "traversal": if wide.is_some() { "wide8" } else { "binary" },
         });
         eprintln!("{v}");
     }

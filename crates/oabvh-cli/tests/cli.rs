@@ -158,7 +158,7 @@ fn trace_matches_brute_force_and_reports_stats() {
         }
         assert_eq!(stats["rays"], rays.len());
         let want = if traversal == "wide" {
-            "wide4"
+            "wide8"
         } else {
             "binary"
         };
@@ -447,7 +447,7 @@ fn bench_json_has_the_spec_keys_and_true_counts() {
         .iter()
         .find(|e| e["builder"] == "sah" && e["hull"] == "aabb")
         .unwrap();
-    assert_eq!(e["traversal"], "wide4");
+    assert_eq!(e["traversal"], "wide8");
     assert_eq!(
         e["rays"]["inside"]["node_tests_per_ray"].as_f64().unwrap(),
         c.node_tests_per_ray()

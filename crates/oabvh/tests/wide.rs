@@ -1,4 +1,4 @@
-//! The 4-wide tracing form: exact hits under every collapse setting, boxes that validation
+//! The 8-wide tracing form: exact hits under every collapse setting, boxes that validation
 //! checks (and that it rejects when shrunk), small and refused inputs.
 //! (Every real-mesh and generated-mesh test in `real_meshes.rs` and `generated.rs` also
 //! checks the default wide form against brute force.)
@@ -37,7 +37,9 @@ fn every_collapse_setting_is_exact() {
                 let w = WideBvh::new(&bvh, &WideOptions { max_leaf, tri_cost }).unwrap();
                 w.validate().unwrap();
                 let s = w.stats();
-                assert!(s.mean_leaf <= max_leaf as f64 && s.mean_children <= 4.0);
+                assert!(
+                    s.mean_leaf <= max_leaf as f64 && s.mean_children <= oabvh::wide::WIDTH as f64
+                );
                 if max_leaf == 1 {
                     assert_eq!(s.leaves, mesh.len(), "one triangle per leaf");
                 }
@@ -96,7 +98,8 @@ fn validation_catches_a_shrunk_box() {
         w.validate().unwrap();
         let (lo, hi) = w.nodes[3].child_bounds(0);
         assert!(lo.cmple(hi).all());
-        w.nodes[3].planes[4][0] -= 0.01 * (hi.y - lo.y).max(1e-3);
+        let shrunk = w.nodes[3].plane(4, 0) - 0.01 * (hi.y - lo.y).max(1e-3);
+        w.nodes[3].set_plane(4, 0, shrunk);
         let e = w.validate().unwrap_err();
         assert!(e.contains("wide node 3: child 0's box"), "{e}");
     }

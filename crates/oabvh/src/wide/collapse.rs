@@ -1,6 +1,6 @@
-//! Binary → 4-wide: SAH leaf choice, child selection, one frame per node, exact boxes.
+//! Binary → 8-wide: SAH leaf choice, child selection, one frame per node, exact boxes.
 
-use super::{leaf_ref, WideBvh, WideNode, WideOptions, MAX_LEAF, MAX_TRIANGLES, WIDTH};
+use super::{leaf_ref, WideBvh, WideNode, WideOptions, GROUPS, MAX_LEAF, MAX_TRIANGLES, WIDTH};
 use crate::bvh::{Bvh, HullKind, Hulls};
 use crate::geom::rotations::{Frame, IDENTITY};
 use glam::{DVec3, Vec3, Vec3A};
@@ -240,22 +240,22 @@ fn finish(bvh: &Bvh, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> WideBvh {
                 }
             };
             let mut node = WideNode {
-                planes: [[0.0; 4]; 6],
+                planes: [[[0.0; 4]; GROUPS]; 6],
                 rot,
-                child: [0; 4],
+                child: [0; WIDTH],
                 len: p.len as u32,
             };
             for (k, (lo, hi)) in bounds.iter().enumerate() {
                 for a in 0..3 {
-                    node.planes[a][k] = round_down(lo[a]);
-                    node.planes[3 + a][k] = round_up(hi[a]);
+                    node.set_plane(a, k, round_down(lo[a]));
+                    node.set_plane(3 + a, k, round_up(hi[a]));
                 }
                 node.child[k] = p.refs[k];
             }
             // Unused lanes: an empty box far away (the lane mask excludes them anyway).
             for k in p.len..WIDTH {
-                for plane in &mut node.planes {
-                    plane[k] = f32::MAX;
+                for p in 0..6 {
+                    node.set_plane(p, k, f32::MAX);
                 }
             }
             node

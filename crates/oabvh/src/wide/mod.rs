@@ -1,13 +1,13 @@
-//! The tracing form of a hierarchy: 4-wide nodes whose four child boxes share one frame,
+//! The tracing form of a hierarchy: 8-wide nodes whose eight child boxes share one frame,
 //! with SAH-chosen leaves of several triangles.
 //!
 //! A binary [`Bvh`] is collapsed: each wide node takes a binary node and opens its largest
-//! inner descendants until it has four children; subtrees that the SAH says are cheaper
+//! inner descendants until it has eight children; subtrees that the SAH says are cheaper
 //! as one leaf (at most [`WideOptions::max_leaf`] triangles) become leaves. Each wide node
 //! has one rotation (for oriented hierarchies) chosen from its binary node's own oriented
 //! box, the axis aligned frame and its children's frames by the estimated surface area of
-//! the four child boxes; the boxes are then fitted exactly to the children's vertices in
-//! that frame. A ray is rotated once per node and its four child boxes are tested together
+//! the eight child boxes; the boxes are then fitted exactly to the children's vertices in
+//! that frame. A ray is rotated once per node and its eight child boxes are tested together
 //! with SIMD (see [`lanes`]).
 
 mod collapse;
@@ -38,7 +38,11 @@ impl Default for WideOptions {
 }
 
 /// Number of children of a wide node.
-pub const WIDTH: usize = 4;
+pub const WIDTH: usize = 8;
+/// Groups of four lanes per node (one SSE register each). Eight children measured
+/// 1.25–1.35× faster than four on sponza and as fast as sixteen, with less memory
+/// (`examples/collapse_sweep.rs`).
+pub(crate) const GROUPS: usize = WIDTH / 4;
 
 /// Flag of a child reference that names a leaf.
 pub(crate) const LEAF: u32 = 1 << 31;
@@ -49,7 +53,7 @@ pub const MAX_TRIANGLES: usize = 1 << FIRST_BITS;
 /// Largest leaf.
 pub const MAX_LEAF: u32 = 16;
 
-/// One wide node: up to four children whose boxes are given in the node's frame.
+/// One wide node: up to eight children whose boxes are given in the node's frame.
 ///
 /// A point p is in child i's box when `planes[a][i] ≤ rot[a]·(p − c) ≤ planes[3 + a][i]`
 /// for each axis a (evaluated exactly), c being [`WideBvh::origin`]. A child reference is a wide node
@@ -59,16 +63,26 @@ pub const MAX_LEAF: u32 = 16;
 pub struct WideNode {
     /// Lower bounds on x, y, z then upper bounds on x, y, z, one lane per child (one array,
     /// so the traversal picks the near plane of each axis by index).
-    pub planes: [[f32; 4]; 6],
+    pub planes: [[[f32; 4]; GROUPS]; 6],
     /// Rows of the world→frame rotation (the identity in axis aligned hierarchies).
     pub rot: Frame,
     /// Child references.
-    pub child: [u32; 4],
-    /// Number of children (1 to 4); lanes beyond it are never reported as hit.
+    pub child: [u32; WIDTH],
+    /// Number of children (1 to 8); lanes beyond it are never reported as hit.
     pub len: u32,
 }
 
 impl WideNode {
+    /// Plane `p` (0–2 lower x, y, z; 3–5 upper) of child `i`.
+    pub fn plane(&self, p: usize, i: usize) -> f32 {
+        self.planes[p][i / 4][i % 4]
+    }
+
+    /// Sets plane `p` of child `i`.
+    pub fn set_plane(&mut self, p: usize, i: usize, v: f32) {
+        self.planes[p][i / 4][i % 4] = v;
+    }
+
     /// Child `i`: `Ok(node)` for an inner node, `Err((first, count))` for a leaf.
     pub fn child(&self, i: usize) -> Result<u32, (u32, u32)> {
         decode(self.child[i])
@@ -77,11 +91,15 @@ impl WideNode {
     /// Child `i`'s box as (lower, upper) frame coordinates.
     pub fn child_bounds(&self, i: usize) -> (Vec3, Vec3) {
         (
-            Vec3::new(self.planes[0][i], self.planes[1][i], self.planes[2][i]),
-            Vec3::new(self.planes[3][i], self.planes[4][i], self.planes[5][i]),
+            Vec3::new(self.plane(0, i), self.plane(1, i), self.plane(2, i)),
+            Vec3::new(self.plane(3, i), self.plane(4, i), self.plane(5, i)),
         )
     }
 }
+
+// Six planes × eight lanes, the rotation, eight references and the count: 264 bytes,
+// padded to 288 by the 32-byte alignment.
+const _: () = assert!(std::mem::size_of::<WideNode>() == 288);
 
 /// Decodes a child reference.
 #[inline(always)]
@@ -99,7 +117,7 @@ pub(crate) fn leaf_ref(first: u32, count: u32) -> u32 {
     LEAF | (count - 1) << FIRST_BITS | first
 }
 
-/// A 4-wide hierarchy for tracing, made from a binary [`Bvh`] by [`WideBvh::new`]. It
+/// An 8-wide hierarchy for tracing, made from a binary [`Bvh`] by [`WideBvh::new`]. It
 /// returns exactly the hits of the binary one (and of brute force).
 #[derive(Clone, Debug)]
 pub struct WideBvh {
@@ -203,7 +221,7 @@ impl WideBvh {
                 let node = &self.nodes[n as usize];
                 let f = to_frame(&node.rot, self.origin, p);
                 (0..3).any(|a| {
-                    f[a] < node.planes[a][lane] as f64 || f[a] > node.planes[3 + a][lane] as f64
+                    f[a] < node.plane(a, lane) as f64 || f[a] > node.plane(3 + a, lane) as f64
                 })
             })
         };

@@ -1,9 +1,9 @@
 //! Closest-hit and any-hit traversal of a [`WideBvh`]: the ray is rotated into each node's
-//! frame once, the four child boxes are slab-tested together, hit children are visited
+//! frame once, its eight child boxes are slab-tested together (two SSE groups of four), hit children are visited
 //! nearest first and anything farther than the best hit is skipped.
 
 use super::lanes::F4;
-use super::{decode, WideBvh, WideNode, LEAF};
+use super::{decode, WideBvh, WideNode, GROUPS, LEAF, WIDTH};
 use crate::geom::{Hit, PreparedRay, Ray};
 use crate::traverse::{Closest, Counters, Stack};
 use glam::Vec3;
@@ -34,7 +34,7 @@ struct Local {
 
 /// Slab test of a node's children: a bit mask of children hit, and their entry distances.
 #[inline(always)]
-fn test_node<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32, [f32; 4]) {
+fn test_node<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32, [f32; WIDTH]) {
     let (o, inv) = if ROTATE {
         let r = &n.rot;
         let o = Vec3::new(r[0].dot(l.o), r[1].dot(l.o), r[2].dot(l.o));
@@ -43,22 +43,27 @@ fn test_node<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32, [f
     } else {
         (l.o, l.inv)
     };
-    let mut near = F4::splat(l.tmin);
-    let mut far = F4::splat(tmax);
-    for a in 0..3 {
-        let inv_a = F4::splat(inv[a]);
-        // Slabs widened by the padding: lo − pad − o and hi + pad − o.
-        let t0 = F4::load(&n.planes[a])
-            .sub(F4::splat(o[a] + l.pad))
-            .mul(inv_a);
-        let t1 = F4::load(&n.planes[a + 3])
-            .sub(F4::splat(o[a] - l.pad))
-            .mul(inv_a);
-        near = near.max(t0.min(t1));
-        far = far.min(t0.max(t1));
+    let mut mask = 0u32;
+    let mut dist = [0f32; WIDTH];
+    for g in 0..GROUPS {
+        let mut near = F4::splat(l.tmin);
+        let mut far = F4::splat(tmax);
+        for a in 0..3 {
+            let inv_a = F4::splat(inv[a]);
+            // Slabs widened by the padding: lo − pad − o and hi + pad − o.
+            let t0 = F4::load(&n.planes[a][g])
+                .sub(F4::splat(o[a] + l.pad))
+                .mul(inv_a);
+            let t1 = F4::load(&n.planes[a + 3][g])
+                .sub(F4::splat(o[a] - l.pad))
+                .mul(inv_a);
+            near = near.max(t0.min(t1));
+            far = far.min(t0.max(t1));
+        }
+        mask |= near.le_mask(far) << (4 * g);
+        dist[4 * g..4 * g + 4].copy_from_slice(&near.to_array());
     }
-    let mask = near.le_mask(far) & ((1u32 << n.len) - 1);
-    (mask, near.to_array())
+    (mask & ((1u32 << n.len) - 1), dist)
 }
 
 #[inline(always)]
@@ -111,8 +116,8 @@ fn traverse<const ROTATE: bool, const ANY: bool>(
                 cur = n.child[a];
                 continue;
             }
-            // Three or four: insertion sort, nearest last, then push all but it.
-            let mut order = [(0f32, 0u32); 4];
+            // Three or more: insertion sort, nearest last, then push all but it.
+            let mut order = [(0f32, 0u32); WIDTH];
             order[0] = (near[l0], n.child[l0]);
             let mut k = 1;
             let mut insert = |e: (f32, u32), k: &mut usize| {
