@@ -1,6 +1,12 @@
 //! Closest-hit and any-hit traversal of a [`WideBvh`]: the ray is rotated into each node's
-//! frame once, its eight child boxes are slab-tested together (two SSE groups of four), hit children are visited
-//! nearest first and anything farther than the best hit is skipped.
+//! frame once, its eight child boxes are slab-tested together (two SSE groups of four),
+//! hit children are visited nearest first and anything farther than the best hit is
+//! skipped.
+//!
+//! Conservative like the binary tests: every slab is widened by the ray's padding
+//! ([`PreparedRay::padded_for`]), 32ε of the distance to the scene, which covers the
+//! rounding of the scene-centred origin, of the rotation and of the slab distances
+//! themselves (a few ε of that distance), so a ray grazing an edge is never lost.
 
 use super::lanes::F4;
 use super::{decode, WideBvh, WideNode, GROUPS, LEAF, WIDTH};
