@@ -1,7 +1,7 @@
 //! Binary → 8-wide: SAH leaf choice, child selection, one frame per node, exact boxes.
 
 use super::{leaf_ref, WideBvh, WideNode, WideOptions, GROUPS, MAX_LEAF, MAX_TRIANGLES, WIDTH};
-use crate::bvh::{Bvh, HullKind, Hulls};
+use crate::bvh::{Bvh, Hulls};
 use crate::geom::rotations::{Frame, IDENTITY};
 use glam::{DVec3, Vec3, Vec3A};
 use rayon::prelude::*;
@@ -252,7 +252,7 @@ fn finish(bvh: &Bvh, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> WideBvh {
                 }
                 node.child[k] = p.refs[k];
             }
-            // Unused lanes: an empty box far away (the lane mask excludes them anyway).
+            // Unused lanes: a point box far away (the lane mask excludes them anyway).
             for k in p.len..WIDTH {
                 for p in 0..6 {
                     node.set_plane(p, k, f32::MAX);
@@ -269,10 +269,7 @@ fn finish(bvh: &Bvh, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> WideBvh {
         bounds: bvh.bounds,
         origin,
         rotated,
-        hull: match bvh.hull_kind() {
-            HullKind::Aabb => HullKind::Aabb,
-            HullKind::Obb => HullKind::Obb,
-        },
+        hull: bvh.hull_kind(),
     }
 }
 

@@ -55,14 +55,15 @@ pub const MAX_LEAF: u32 = 16;
 
 /// One wide node: up to eight children whose boxes are given in the node's frame.
 ///
-/// A point p is in child i's box when `planes[a][i] ≤ rot[a]·(p − c) ≤ planes[3 + a][i]`
-/// for each axis a (evaluated exactly), c being [`WideBvh::origin`]. A child reference is a wide node
-/// index, or `LEAF | (count − 1) << 27 | first` for triangles `first..first + count`.
+/// A point p is in child i's box when `plane(a, i) ≤ rot[a]·(p − c) ≤ plane(3 + a, i)` for
+/// each axis a (evaluated exactly), c being [`WideBvh::origin`]. A child reference is a
+/// wide node index, or `LEAF | (count − 1) << 27 | first` for triangles
+/// `first..first + count`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]
 pub struct WideNode {
-    /// Lower bounds on x, y, z then upper bounds on x, y, z, one lane per child (one array,
-    /// so the traversal picks the near plane of each axis by index).
+    /// Lower bounds on x, y, z then upper bounds on x, y, z, one lane per child, in groups
+    /// of four lanes (one SSE register each); [`WideNode::plane`] reads one.
     pub planes: [[[f32; 4]; GROUPS]; 6],
     /// Rows of the world→frame rotation (the identity in axis aligned hierarchies).
     pub rot: Frame,
