@@ -50,6 +50,24 @@ pub enum Traversal {
     Binary,
 }
 
+impl Traversal {
+    /// How the table's header names it.
+    pub fn name(self) -> String {
+        match self {
+            Traversal::Wide => format!("{}-wide", oabvh::wide::WIDTH),
+            Traversal::Binary => "binary".into(),
+        }
+    }
+
+    /// The JSON `traversal` value: `wide8` or `binary`.
+    pub fn json_name(self) -> String {
+        match self {
+            Traversal::Wide => format!("wide{}", oabvh::wide::WIDTH),
+            Traversal::Binary => "binary".into(),
+        }
+    }
+}
+
 /// The structure a set is traced through.
 enum Tracer<'a> {
     Binary(&'a Bvh),
@@ -127,8 +145,9 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     let mut out = Vec::new();
     if !a.json {
         println!(
-            "SPEC.md ray sets at {0}x{0}, {1:?} traversal; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
-            a.res, a.traversal
+            "SPEC.md ray sets at {0}x{0}, {1} traversal; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
+            a.res,
+            a.traversal.name()
         );
         println!();
         println!("| mesh | triangles | builder+hull | build ms | SAH cost | set | rays | node tests | tri tests | Mrays/s 1 thread | Mrays/s {threads} threads |");
@@ -223,10 +242,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                     "hull": hull.name(),
                     "build_ms": build_ms,
                     "collapse_ms": collapse_ms,
-                    "traversal": match a.traversal {
-                        Traversal::Wide => "wide8",
-                        Traversal::Binary => "binary",
-                    },
+                    "traversal": a.traversal.json_name(),
                     "sah_cost": stats.sah_cost,
                     "threads": threads,
                     "res": a.res,

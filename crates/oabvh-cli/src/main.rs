@@ -298,6 +298,10 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
     }
     w.flush().map_err(|e| format!("writing hits: {e}"))?;
     if a.stats {
+        let traced = match wide {
+            Some(_) => bench::Traversal::Wide,
+            None => bench::Traversal::Binary,
+        };
         let hits = results.iter().filter(|r| r.0.is_some()).count();
         let v = json!({
             "rays": rays.len(),
@@ -311,7 +315,7 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
             "threads": threads,
             "hull": bvh.hull_kind().name(),
             "builder": if a.bvh.is_some() { "file" } else { a.common.builder.name() },
-            "traversal": if wide.is_some() { "wide8" } else { "binary" },
+            "traversal": traced.json_name(),
         });
         eprintln!("{v}");
     }
