@@ -38,7 +38,10 @@ fn main() {
             w.intersect_with(r, &mut c);
         }
         let mut best = f64::INFINITY;
-        for _ in 0..10 {
+        for _ in 0..std::env::var("PASSES")
+            .map(|p| p.parse().unwrap())
+            .unwrap_or(10)
+        {
             let t = Instant::now();
             for r in &rays {
                 std::hint::black_box(w.intersect(r));
@@ -46,7 +49,7 @@ fn main() {
             best = best.min(t.elapsed().as_secs_f64());
         }
         let s = w.stats();
-        println!("{spec}: collapse {cms:.1} ms, nodes {} leaf {:.2} rot {} | nodes/ray {:.2} tris/ray {:.2} | {:.3} Mrays/s",
-            s.nodes, s.mean_leaf, s.rotated_nodes, c.node_tests_per_ray(), c.tri_tests_per_ray(), rays.len() as f64 / best / 1e6);
+        println!("{spec}: collapse {cms:.1} ms, nodes {} leaf {:.2} rot {} | nodes/ray {:.2} visits {:.2} tris/ray {:.2} | {:.3} Mrays/s",
+            s.nodes, s.mean_leaf, s.rotated_nodes, c.node_tests_per_ray(), c.origin_tests as f64 / c.rays as f64, c.tri_tests_per_ray(), rays.len() as f64 / best / 1e6);
     }
 }

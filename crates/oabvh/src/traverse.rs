@@ -125,6 +125,27 @@ impl Closest {
         }
     }
 
+    /// The far end of the range a triangle must hit in: the best distance itself stays
+    /// eligible, so ties resolve to the smaller triangle number.
+    #[inline(always)]
+    pub(crate) fn limit(&self) -> f32 {
+        if self.found {
+            self.hit.t.next_up()
+        } else {
+            self.tmax
+        }
+    }
+
+    /// Offers a hit of triangle `prim` at `t` (found with [`Closest::limit`]).
+    #[inline(always)]
+    pub(crate) fn offer(&mut self, prim: u32, t: f32, c: &Counters) {
+        if !self.found || self.hit.is_beaten_by(prim, t) {
+            self.hit = Hit { prim, t };
+            self.found = true;
+            self.at_hit = (c.node_tests, c.tri_tests);
+        }
+    }
+
     /// Tests stored triangles `first..first + count`. For an any-hit query (`ANY`),
     /// returns the first hit found.
     #[inline(always)]
@@ -137,12 +158,7 @@ impl Closest {
         count: u32,
         c: &mut Counters,
     ) -> Option<Hit> {
-        // Equal distances stay eligible so ties resolve to the smaller triangle number.
-        let tmax = if self.found {
-            self.hit.t.next_up()
-        } else {
-            self.tmax
-        };
+        let tmax = self.limit();
         for i in first..first + count {
             c.tri_tests += 1;
             if let Some(t) = intersect_triangle(r, &tris[i as usize], tmax) {
@@ -150,11 +166,7 @@ impl Closest {
                 if ANY {
                     return Some(Hit { prim, t });
                 }
-                if !self.found || self.hit.is_beaten_by(prim, t) {
-                    self.hit = Hit { prim, t };
-                    self.found = true;
-                    self.at_hit = (c.node_tests, c.tri_tests);
-                }
+                self.offer(prim, t, c);
             }
         }
         None

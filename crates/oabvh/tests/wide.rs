@@ -105,6 +105,26 @@ fn validation_catches_a_shrunk_box() {
     }
 }
 
+/// Validation checks the triangle blocks too: a triangle number lost from its lane, or
+/// copied into a lane beyond its leaf, fails it.
+#[test]
+fn validation_catches_broken_blocks() {
+    let mesh = repo_mesh("teapot.obj");
+    let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
+    let w = WideBvh::from_bvh(&bvh).unwrap();
+    w.validate().unwrap();
+    let mut lost = w.clone();
+    lost.prim_ids[0] = 1 << 30;
+    let e = lost.validate().unwrap_err();
+    assert!(e.contains("lane 0 has triangle number"), "{e}");
+    let empty = w.prim_ids.iter().position(|&p| p == u32::MAX);
+    let empty = empty.expect("some leaf leaves lanes of its last block empty");
+    let mut copied = w.clone();
+    copied.prim_ids[empty] = w.prim_ids[0];
+    let e = copied.validate().unwrap_err();
+    assert!(e.contains("beyond its leaf but is not empty"), "{e}");
+}
+
 /// One, two and three triangles: the root's whole subtree is one leaf.
 #[test]
 fn tiny_meshes() {

@@ -1,6 +1,9 @@
 //! Binary → 8-wide: SAH leaf choice, child selection, one frame per node, exact boxes.
 
-use super::{leaf_ref, WideBvh, WideNode, WideOptions, GROUPS, MAX_LEAF, MAX_TRIANGLES, WIDTH};
+use super::{
+    leaf_ref, TriBlock, WideBvh, WideNode, WideOptions, GROUPS, LANES, MAX_LEAF, MAX_TRIANGLES,
+    WIDTH,
+};
 use crate::bvh::{Bvh, Hulls};
 use crate::geom::rotations::{Frame, IDENTITY};
 use glam::{DVec3, Vec3, Vec3A};
@@ -25,7 +28,7 @@ fn ranges(bvh: &Bvh) -> Vec<(u32, u32)> {
 }
 
 /// Which binary subtrees become one leaf: the SAH with a binary node costing 1 and a
-/// triangle `tri_cost`, bottom up.
+/// block of up to four triangles `tri_cost`, bottom up.
 fn leaf_choice(bvh: &Bvh, ranges: &[(u32, u32)], opts: &WideOptions) -> Vec<bool> {
     let n = bvh.nodes.len();
     let mut cost = vec![0f64; n];
@@ -34,7 +37,7 @@ fn leaf_choice(bvh: &Bvh, ranges: &[(u32, u32)], opts: &WideOptions) -> Vec<bool
         let node = bvh.nodes[i];
         let sa = bvh.hulls.surface_area(i) as f64;
         let count = (ranges[i].1 - ranges[i].0) as f64;
-        let as_leaf = opts.tri_cost as f64 * count * sa;
+        let as_leaf = opts.tri_cost as f64 * (count / LANES as f64).ceil() * sa;
         if node.is_leaf() {
             cost[i] = as_leaf;
             leaf[i] = true;
@@ -94,6 +97,9 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     // position in `plans`, and siblings are adjacent in memory.
     let mut todo = std::collections::VecDeque::from([0u32]);
     let mut next = 1u32;
+    // Leaves as (binary node, first block), blocks handed out in the same order.
+    let mut leaves: Vec<(u32, u32)> = Vec::new();
+    let mut next_block = 0u32;
     while let Some(b) = todo.pop_front() {
         let mut kids = [0u32; WIDTH];
         let mut len = 1;
@@ -118,7 +124,11 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         for k in 0..len {
             let c = kids[k] as usize;
             refs[k] = if leaf[c] {
-                leaf_ref(ranges[c].0, ranges[c].1 - ranges[c].0)
+                let count = ranges[c].1 - ranges[c].0;
+                leaves.push((c as u32, next_block));
+                let r = leaf_ref(next_block, count);
+                next_block += count.div_ceil(LANES as u32);
+                r
             } else {
                 let id = next;
                 next += 1;
@@ -137,7 +147,20 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
             }
         }
     }
-    Ok(finish(bvh, plans, &ranges))
+    let mut blocks = vec![TriBlock::EMPTY; next_block as usize];
+    let mut prim_ids = vec![u32::MAX; blocks.len() * LANES];
+    for &(b, first) in &leaves {
+        let (s, e) = ranges[b as usize];
+        for (j, i) in (s..e).enumerate() {
+            let slot = first as usize * LANES + j;
+            blocks[slot / LANES].set(slot % LANES, &bvh.triangles[i as usize]);
+            prim_ids[slot] = bvh.prim_ids[i as usize];
+        }
+    }
+    let mut w = finish(bvh, plans, &ranges);
+    w.blocks = blocks;
+    w.prim_ids = prim_ids;
+    Ok(w)
 }
 
 /// Interval of a set of points along the frame's axes, containing their exact frame
@@ -264,8 +287,8 @@ fn finish(bvh: &Bvh, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> WideBvh {
     let rotated = nodes.iter().any(|n| n.rot != IDENTITY);
     WideBvh {
         nodes,
-        prim_ids: bvh.prim_ids.clone(),
-        triangles: bvh.triangles.clone(),
+        prim_ids: Vec::new(),
+        blocks: Vec::new(),
         bounds: bvh.bounds,
         origin,
         rotated,

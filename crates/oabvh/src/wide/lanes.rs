@@ -1,8 +1,11 @@
 //! Four f32 lanes: SSE on x86_64 (part of the baseline instruction set there, so no run-time
-//! dispatch is needed), plain arrays elsewhere. Only what the 4-wide slab test uses.
+//! dispatch is needed), plain arrays elsewhere. Only what the 4-wide slab and triangle
+//! tests use.
 //!
 //! The slab test never feeds NaN to these operations (directions are kept away from zero
-//! and all bounds are finite), so the SSE min/max NaN rules never matter.
+//! and all bounds are finite), so the SSE min/max NaN rules never matter. The triangle
+//! test does (empty lanes hold NaN) and relies only on comparisons being false for NaN,
+//! which both forms share.
 
 #[cfg(target_arch = "x86_64")]
 mod imp {
@@ -50,6 +53,24 @@ mod imp {
             unsafe { _mm_storeu_ps(a.as_mut_ptr(), self.0) };
             a
         }
+        #[inline(always)]
+        pub fn add(self, o: Self) -> Self {
+            unsafe { F4(_mm_add_ps(self.0, o.0)) }
+        }
+        #[inline(always)]
+        pub fn div(self, o: Self) -> Self {
+            unsafe { F4(_mm_div_ps(self.0, o.0)) }
+        }
+        /// Bit i set where lane i of `self` < lane i of `o` (false for NaN).
+        #[inline(always)]
+        pub fn lt_mask(self, o: Self) -> u32 {
+            unsafe { _mm_movemask_ps(_mm_cmplt_ps(self.0, o.0)) as u32 }
+        }
+        /// Bit i set where lane i of `self` == lane i of `o` (false for NaN; 0 == −0).
+        #[inline(always)]
+        pub fn eq_mask(self, o: Self) -> u32 {
+            unsafe { _mm_movemask_ps(_mm_cmpeq_ps(self.0, o.0)) as u32 }
+        }
     }
 }
 
@@ -96,6 +117,22 @@ mod imp {
         pub fn to_array(self) -> [f32; 4] {
             self.0
         }
+        #[inline(always)]
+        pub fn add(self, o: Self) -> Self {
+            self.zip(o, |a, b| a + b)
+        }
+        #[inline(always)]
+        pub fn div(self, o: Self) -> Self {
+            self.zip(o, |a, b| a / b)
+        }
+        #[inline(always)]
+        pub fn lt_mask(self, o: Self) -> u32 {
+            (0..4).fold(0, |m, i| m | ((self.0[i] < o.0[i]) as u32) << i)
+        }
+        #[inline(always)]
+        pub fn eq_mask(self, o: Self) -> u32 {
+            (0..4).fold(0, |m, i| m | ((self.0[i] == o.0[i]) as u32) << i)
+        }
     }
 }
 
@@ -114,6 +151,13 @@ mod tests {
         assert_eq!(a.min(b).to_array(), [1.0, -3.0, 3.0, -1.0]);
         assert_eq!(a.max(b).to_array(), [2.0, -2.0, 3.0, 0.5]);
         assert_eq!(a.le_mask(b), 0b0101);
+        assert_eq!(a.add(b).to_array(), [3.0, -5.0, 6.0, -0.5]);
+        assert_eq!(a.div(b).to_array(), [0.5, 2.0 / 3.0, 1.0, -0.5]);
+        assert_eq!(a.lt_mask(b), 0b0001);
+        assert_eq!(a.eq_mask(b), 0b0100);
+        let nan = F4::load(&[f32::NAN, 0.0, -0.0, 1.0]);
+        assert_eq!(nan.eq_mask(F4::splat(0.0)), 0b0110);
+        assert_eq!(nan.lt_mask(F4::splat(2.0)), 0b1110);
         assert_eq!(F4::splat(7.0).to_array(), [7.0; 4]);
     }
 }

@@ -8,11 +8,15 @@
 //! box, the axis aligned frame and its children's frames by the estimated surface area of
 //! the eight child boxes; the boxes are then fitted exactly to the children's vertices in
 //! that frame. A ray is rotated once per node and its eight child boxes are tested together
-//! with SIMD (see [`lanes`]).
+//! with SIMD (see [`lanes`]); a leaf's triangles are stored and tested four at a time
+//! (see [`TriBlock`]).
 
+mod blocks;
 mod collapse;
 mod lanes;
 mod traverse;
+
+pub use blocks::{TriBlock, LANES};
 
 use crate::bvh::{Bvh, HullKind};
 use crate::geom::rotations::{Frame, IDENTITY};
@@ -23,8 +27,9 @@ use glam::{DVec3, Vec3};
 pub struct WideOptions {
     /// Most triangles in one leaf (1 to 16).
     pub max_leaf: u32,
-    /// Cost of one triangle test relative to one binary node (two child boxes) in the
-    /// SAH that decides which subtrees become leaves.
+    /// Cost of testing one block of up to four triangles (one SIMD test, see
+    /// [`TriBlock`]) relative to one binary node (two child boxes) in the SAH that
+    /// decides which subtrees become leaves.
     pub tri_cost: f32,
 }
 
@@ -57,8 +62,8 @@ pub const MAX_LEAF: u32 = 16;
 ///
 /// A point p is in child i's box when `plane(a, i) ≤ rot[a]·(p − c) ≤ plane(3 + a, i)` for
 /// each axis a (evaluated exactly), c being [`WideBvh::origin`]. A child reference is a
-/// wide node index, or `LEAF | (count − 1) << 27 | first` for triangles
-/// `first..first + count`.
+/// wide node index, or `LEAF | (count − 1) << 27 | first` for a leaf of `count` triangles
+/// in the blocks from `first` on (the last block's lanes beyond `count` are empty).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]
 pub struct WideNode {
@@ -84,7 +89,7 @@ impl WideNode {
         self.planes[p][i / 4][i % 4] = v;
     }
 
-    /// Child `i`: `Ok(node)` for an inner node, `Err((first, count))` for a leaf.
+    /// Child `i`: `Ok(node)` for an inner node, `Err((first block, triangles))` for a leaf.
     pub fn child(&self, i: usize) -> Result<u32, (u32, u32)> {
         decode(self.child[i])
     }
@@ -124,10 +129,11 @@ pub(crate) fn leaf_ref(first: u32, count: u32) -> u32 {
 pub struct WideBvh {
     /// Nodes, root first.
     pub nodes: Vec<WideNode>,
-    /// Mesh triangle number of each stored triangle (as in the binary hierarchy).
+    /// Mesh triangle number of each block lane (`4·block + lane`); `u32::MAX` for lanes
+    /// that hold no triangle.
     pub prim_ids: Vec<u32>,
-    /// Triangles in leaf order.
-    pub triangles: Vec<[Vec3; 3]>,
+    /// Leaf triangles, four to a block; each leaf starts a new block.
+    pub blocks: Vec<TriBlock>,
     /// Bounding box of the triangles (sets the rounding margin of the box tests).
     pub bounds: crate::Aabb,
     /// The point every node frame is centred on (the centre of `bounds`).
@@ -152,7 +158,7 @@ pub struct WideStats {
     pub mean_children: f64,
     /// Nodes whose frame is not the identity.
     pub rotated_nodes: usize,
-    /// Bytes of nodes and triangles.
+    /// Bytes of nodes, triangle blocks and triangle numbers.
     pub bytes: usize,
 }
 
@@ -200,22 +206,31 @@ impl WideBvh {
             mean_children: children as f64 / self.nodes.len().max(1) as f64,
             rotated_nodes: self.nodes.iter().filter(|n| n.rot != IDENTITY).count(),
             bytes: self.nodes.len() * std::mem::size_of::<WideNode>()
-                + self.triangles.len() * (36 + 4),
+                + self.blocks.len() * (std::mem::size_of::<TriBlock>() + 4 * LANES),
         }
     }
 
-    /// Checks links (every node reached once, every triangle in exactly one leaf) and that
-    /// every child box holds every vertex under it, exactly by its definition.
+    /// Checks links (every node reached once, every block in exactly one leaf, every
+    /// triangle number once) and that every child box holds every vertex under it, exactly
+    /// by its definition.
     pub fn validate(&self) -> Result<(), String> {
         let nn = self.nodes.len();
-        let nt = self.triangles.len();
-        let mut seen_node = vec![false; nn];
-        let mut seen_tri = vec![false; nt];
-        // (node, the boxes that must hold its vertices: (node, lane) pairs on the path)
-        let mut stack: Vec<(u32, Vec<(u32, usize)>)> = vec![(0, Vec::new())];
+        let nb = self.blocks.len();
         if nn == 0 {
             return Err("no nodes".into());
         }
+        if self.prim_ids.len() != nb * LANES {
+            return Err(format!(
+                "{} triangle numbers for {nb} blocks of {LANES}",
+                self.prim_ids.len()
+            ));
+        }
+        let tris = self.prim_ids.iter().filter(|&&p| p != u32::MAX).count();
+        let mut seen_node = vec![false; nn];
+        let mut seen_block = vec![false; nb];
+        let mut seen_prim = vec![false; tris];
+        // (node, the boxes that must hold its vertices: (node, lane) pairs on the path)
+        let mut stack: Vec<(u32, Vec<(u32, usize)>)> = vec![(0, Vec::new())];
         seen_node[0] = true;
         let holds = |path: &[(u32, usize)], p: Vec3| -> Option<(u32, usize)> {
             path.iter().copied().find(|&(n, lane)| {
@@ -243,25 +258,41 @@ impl WideBvh {
                         stack.push((c, sub));
                     }
                     Err((first, count)) => {
-                        let range = first as usize..(first + count) as usize;
-                        if range.end > nt {
+                        let range = first as usize..(first + count.div_ceil(LANES as u32)) as usize;
+                        if range.end > nb {
                             return Err(format!(
-                                "wide node {i}: triangles {range:?} out of range ({nt} stored)"
+                                "wide node {i}: blocks {range:?} out of range ({nb} stored)"
                             ));
                         }
-                        for (t, seen) in range.clone().zip(&mut seen_tri[range]) {
-                            if *seen {
-                                return Err(format!(
-                                    "wide node {i}: triangle {t} is in two leaves"
-                                ));
+                        for (k, b) in range.clone().enumerate() {
+                            if std::mem::replace(&mut seen_block[b], true) {
+                                return Err(format!("wide node {i}: block {b} is in two leaves"));
                             }
-                            *seen = true;
-                            for &v in &self.triangles[t] {
-                                if let Some((bn, bl)) = holds(&sub, v) {
+                            let valid = blocks::lanes_of(k as u32, count);
+                            for l in 0..LANES {
+                                let prim = self.prim_ids[b * LANES + l];
+                                let tri = self.blocks[b].get(l);
+                                if valid & (1 << l) == 0 {
+                                    if prim != u32::MAX || tri.is_some() {
+                                        return Err(format!(
+                                            "block {b}: lane {l} lies beyond its leaf but is not empty"
+                                        ));
+                                    }
+                                    continue;
+                                }
+                                if prim as usize >= tris
+                                    || std::mem::replace(&mut seen_prim[prim as usize], true)
+                                {
                                     return Err(format!(
-                                        "wide node {bn}: child {bl}'s box does not hold vertex {v} of triangle {}",
-                                        self.prim_ids[t]
+                                        "block {b}: lane {l} has triangle number {prim}, out of range or repeated"
                                     ));
+                                }
+                                for v in tri.into_iter().flatten() {
+                                    if let Some((bn, bl)) = holds(&sub, v) {
+                                        return Err(format!(
+                                            "wide node {bn}: child {bl}'s box does not hold vertex {v} of triangle {prim}"
+                                        ));
+                                    }
                                 }
                             }
                         }
@@ -272,8 +303,8 @@ impl WideBvh {
         if let Some(i) = seen_node.iter().position(|s| !s) {
             return Err(format!("wide node {i} is not reachable from the root"));
         }
-        if let Some(t) = seen_tri.iter().position(|s| !s) {
-            return Err(format!("stored triangle {t} is in no leaf"));
+        if let Some(b) = seen_block.iter().position(|s| !s) {
+            return Err(format!("block {b} is in no leaf"));
         }
         Ok(())
     }

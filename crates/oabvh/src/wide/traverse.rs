@@ -8,8 +8,9 @@
 //! rounding of the scene-centred origin, of the rotation and of the slab distances
 //! themselves (a few ε of that distance), so a ray grazing an edge is never lost.
 
+use super::blocks::{intersect_block, lanes_of};
 use super::lanes::F4;
-use super::{decode, WideBvh, WideNode, GROUPS, LEAF, WIDTH};
+use super::{decode, WideBvh, WideNode, GROUPS, LANES, LEAF, WIDTH};
 use crate::geom::{Hit, PreparedRay, Ray};
 use crate::traverse::{Closest, Counters, Stack};
 use glam::Vec3;
@@ -149,8 +150,20 @@ fn traverse<const ROTATE: bool, const ANY: bool>(
         let Err((first, count)) = decode(cur) else {
             unreachable!("the loop above ends at a leaf")
         };
-        if let Some(h) = best.test_leaf::<ANY>(&r, &w.triangles, &w.prim_ids, first, count, c) {
-            return Some(h);
+        for k in 0..count.div_ceil(LANES as u32) {
+            let b = (first + k) as usize;
+            let valid = lanes_of(k, count);
+            c.tri_tests += valid.count_ones() as u64;
+            let (mut hit, ts) = intersect_block(&r, &w.blocks[b], valid, best.limit());
+            while hit != 0 {
+                let lane = hit.trailing_zeros() as usize;
+                hit &= hit - 1;
+                let prim = w.prim_ids[b * LANES + lane];
+                if ANY {
+                    return Some(Hit { prim, t: ts[lane] });
+                }
+                best.offer(prim, ts[lane], c);
+            }
         }
     }
     best.finish(c)

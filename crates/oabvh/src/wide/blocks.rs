@@ -1,0 +1,193 @@
+//! Leaf triangles in blocks of four, coordinates in lanes, so that one ray is tested
+//! against four triangles with the same SIMD instructions as one.
+//!
+//! The block test computes, lane for lane, exactly the operations of the scalar
+//! watertight test ([`intersect_triangle`]) in the same order, so it returns the same
+//! distances bit for bit; a lane where an edge function is exactly zero (where the scalar
+//! test redoes its edge functions in double precision) is handed to the scalar test.
+//! Empty lanes and zero-area triangles hold NaN, for which every comparison is false: they
+//! are never hit and never need the scalar test.
+
+use super::lanes::F4;
+use crate::geom::{intersect_triangle, is_degenerate, PreparedRay};
+use glam::Vec3;
+
+/// Triangles per block.
+pub const LANES: usize = 4;
+
+/// Up to four triangles: `v[corner][axis][lane]`. A lane of NaN holds no triangle (or one
+/// of zero area, which is never hit).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+pub struct TriBlock {
+    /// Corner coordinates: corner, then axis, then lane.
+    pub v: [[[f32; LANES]; 3]; 3],
+}
+
+impl TriBlock {
+    /// A block of empty lanes.
+    pub const EMPTY: TriBlock = TriBlock {
+        v: [[[f32::NAN; LANES]; 3]; 3],
+    };
+
+    /// Puts triangle `t` in `lane` (empty if it has zero area).
+    pub fn set(&mut self, lane: usize, t: &[Vec3; 3]) {
+        let t = if is_degenerate(t) { [Vec3::NAN; 3] } else { *t };
+        for (corner, p) in t.iter().enumerate() {
+            for axis in 0..3 {
+                self.v[corner][axis][lane] = p[axis];
+            }
+        }
+    }
+
+    /// The triangle in `lane`, or `None` for an empty lane.
+    pub fn get(&self, lane: usize) -> Option<[Vec3; 3]> {
+        let corner =
+            |c: usize| Vec3::new(self.v[c][0][lane], self.v[c][1][lane], self.v[c][2][lane]);
+        let t = [corner(0), corner(1), corner(2)];
+        (!t[0].x.is_nan()).then_some(t)
+    }
+}
+
+/// Lanes (bit i for lane i) of `valid` that `ray` hits with `tmin < t < tmax`, and each
+/// lane's distance.
+#[inline(always)]
+pub(crate) fn intersect_block(
+    r: &PreparedRay,
+    b: &TriBlock,
+    valid: u32,
+    tmax: f32,
+) -> (u32, [f32; LANES]) {
+    let o = r.ray.origin;
+    // Corner minus origin, as `v − o` in the scalar test.
+    let rel = |c: usize| {
+        [
+            F4::load(&b.v[c][0]).sub(F4::splat(o.x)),
+            F4::load(&b.v[c][1]).sub(F4::splat(o.y)),
+            F4::load(&b.v[c][2]).sub(F4::splat(o.z)),
+        ]
+    };
+    // p.x·r.x + p.y·r.y + p.z·r.z, left to right like the scalar shear.
+    let shear = |row: Vec3, p: &[F4; 3]| {
+        p[0].mul(F4::splat(row.x))
+            .add(p[1].mul(F4::splat(row.y)))
+            .add(p[2].mul(F4::splat(row.z)))
+    };
+    let (a, bb, c) = (rel(0), rel(1), rel(2));
+    let (ax, ay) = (shear(r.sx, &a), shear(r.sy, &a));
+    let (bx, by) = (shear(r.sx, &bb), shear(r.sy, &bb));
+    let (cx, cy) = (shear(r.sx, &c), shear(r.sy, &c));
+    let u = cx.mul(by).sub(cy.mul(bx));
+    let v = ax.mul(cy).sub(ay.mul(cx));
+    let w = bx.mul(ay).sub(by.mul(ax));
+    let zero = F4::splat(0.0);
+    let on_edge = (u.eq_mask(zero) | v.eq_mask(zero) | w.eq_mask(zero)) & valid;
+    let neg = u.lt_mask(zero) | v.lt_mask(zero) | w.lt_mask(zero);
+    let pos = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
+    let det = u.add(v).add(w);
+    let (az, bz, cz) = (shear(r.sz, &a), shear(r.sz, &bb), shear(r.sz, &c));
+    let t = u.mul(az).add(v.mul(bz)).add(w.mul(cz)).div(det);
+    let in_range = F4::splat(r.ray.tmin).lt_mask(t) & t.lt_mask(F4::splat(tmax));
+    let mut hit = valid & !on_edge & !(neg & pos) & !det.eq_mask(zero) & in_range;
+    let mut ts = t.to_array();
+    let mut edge = on_edge;
+    while edge != 0 {
+        let lane = edge.trailing_zeros() as usize;
+        edge &= edge - 1;
+        if let Some(tri) = b.get(lane) {
+            if let Some(t) = intersect_triangle(r, &tri, tmax) {
+                hit |= 1 << lane;
+                ts[lane] = t;
+            }
+        }
+    }
+    (hit, ts)
+}
+
+/// Lanes of a leaf's block `k` (counting from 0) that hold its triangles, for a leaf of
+/// `count` triangles.
+#[inline(always)]
+pub(crate) fn lanes_of(k: u32, count: u32) -> u32 {
+    let left = count - k * LANES as u32;
+    if left >= LANES as u32 {
+        (1 << LANES) - 1
+    } else {
+        (1 << left) - 1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::Ray;
+    use crate::rng::Rng;
+
+    /// Every lane gives the scalar test's answer bit for bit, on random triangles, on
+    /// rays through shared edges and vertices, with empty and zero-area lanes.
+    #[test]
+    fn block_equals_scalar_test() {
+        let mut rng = Rng::new(7);
+        let point = |rng: &mut Rng| {
+            Vec3::new(
+                rng.f32() * 2.0 - 1.0,
+                rng.f32() * 2.0 - 1.0,
+                rng.f32() * 2.0 - 1.0,
+            )
+        };
+        let mut checked = 0;
+        let mut hits = 0;
+        for round in 0..4000 {
+            let mut tris: Vec<[Vec3; 3]> = (0..4)
+                .map(|_| [point(&mut rng), point(&mut rng), point(&mut rng)])
+                .collect();
+            // Neighbours sharing an edge, a zero-area triangle, a copy of a corner.
+            tris[1] = [tris[0][1], tris[0][0], point(&mut rng)];
+            if round % 3 == 0 {
+                tris[2] = [tris[2][0], tris[2][0], tris[2][1]];
+            }
+            let valid = if round % 5 == 0 { 0b0111 } else { 0b1111 };
+            let mut b = TriBlock::EMPTY;
+            for (lane, t) in tris.iter().enumerate() {
+                if valid & (1 << lane) != 0 {
+                    b.set(lane, t);
+                }
+            }
+            let origin = point(&mut rng) * 3.0;
+            // Aim at a corner, an edge's midpoint or a random point.
+            let target = match round % 4 {
+                0 => tris[0][0],
+                1 => (tris[0][0] + tris[0][1]) * 0.5,
+                _ => point(&mut rng),
+            };
+            let ray = Ray::new(origin, target - origin);
+            let r = PreparedRay::new(&ray);
+            let tmax = if round % 7 == 0 { 1.0 } else { f32::INFINITY };
+            let (mask, ts) = intersect_block(&r, &b, valid, tmax);
+            for (lane, t) in tris.iter().enumerate() {
+                let expect = if valid & (1 << lane) != 0 {
+                    intersect_triangle(&r, &crate::mesh::prepared_triangle(*t), tmax)
+                } else {
+                    None
+                };
+                let got = (mask & (1 << lane) != 0).then(|| ts[lane]);
+                assert_eq!(
+                    got.map(f32::to_bits),
+                    expect.map(f32::to_bits),
+                    "round {round}, lane {lane}: {t:?}"
+                );
+                checked += 1;
+                hits += expect.is_some() as u32;
+            }
+        }
+        assert!(hits > 1000, "only {hits} hits among {checked} lanes");
+    }
+
+    #[test]
+    fn lanes_of_leaves() {
+        assert_eq!(lanes_of(0, 1), 0b1);
+        assert_eq!(lanes_of(0, 4), 0b1111);
+        assert_eq!(lanes_of(0, 6), 0b1111);
+        assert_eq!(lanes_of(1, 6), 0b11);
+        assert_eq!(lanes_of(3, 16), 0b1111);
+    }
+}
