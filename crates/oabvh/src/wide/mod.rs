@@ -8,7 +8,7 @@
 //! box, the axis aligned frame and its children's frames by the estimated surface area of
 //! the eight child boxes; the boxes are then fitted exactly to the children's vertices in
 //! that frame. A ray is rotated once per node and its eight child boxes are tested together
-//! with SIMD (see [`lanes`]); a leaf's triangles are stored and tested four at a time
+//! with SIMD (four-lane groups); a leaf's triangles are stored and tested four at a time
 //! (see [`TriBlock`]).
 
 mod blocks;
