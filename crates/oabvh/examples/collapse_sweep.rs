@@ -3,7 +3,7 @@
 //! one thread (best of ten passes).
 //!
 //! `cargo run --release -p oabvh --example collapse_sweep -- MESH ploc obb 1,1 4,1 8,0.5`
-//! (`PLOC_RADIUS=16` to change the PLOC search radius)
+//! (`PLOC_RADIUS=16` to change the PLOC search radius, `PASSES=3` for fewer timed passes)
 use oabvh::rays::standard_rays;
 use oabvh::*;
 use std::time::Instant;
@@ -49,7 +49,7 @@ fn main() {
             best = best.min(t.elapsed().as_secs_f64());
         }
         let s = w.stats();
-        println!("{spec}: collapse {cms:.1} ms, nodes {} leaf {:.2} rot {} | nodes/ray {:.2} visits {:.2} tris/ray {:.2} | {:.3} Mrays/s",
-            s.nodes, s.mean_leaf, s.rotated_nodes, c.node_tests_per_ray(), c.origin_tests as f64 / c.rays as f64, c.tri_tests_per_ray(), rays.len() as f64 / best / 1e6);
+        println!("{spec}: collapse {cms:.1} ms, nodes {} leaf {:.2} rot {} | nodes/ray {:.2} tris/ray {:.2} | {:.3} Mrays/s",
+            s.nodes, s.mean_leaf, s.rotated_nodes, c.node_tests_per_ray(), c.tri_tests_per_ray(), rays.len() as f64 / best / 1e6);
     }
 }

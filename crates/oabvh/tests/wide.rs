@@ -185,3 +185,28 @@ fn refusals() {
     let e = WideBvh::from_bvh(&big_leaf).unwrap_err();
     assert!(e.contains("binary leaf 0 holds 992 triangles"), "{e}");
 }
+
+/// The AVX node test and the SSE baseline make the same decisions: same hits, same counts
+/// (on a CPU without AVX both runs take the baseline and the test still holds).
+#[test]
+fn avx_and_baseline_traversals_agree() {
+    let mesh = repo_mesh("bunny-small.obj");
+    let rays = rays_for(&mesh);
+    for hull in [HullKind::Obb, HullKind::Aabb] {
+        let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
+        let w = WideBvh::from_bvh(&bvh).unwrap();
+        let run = |avx: bool| {
+            oabvh::wide::set_avx(avx);
+            let mut c = Counters::default();
+            let hits: Vec<_> = rays.iter().map(|r| w.intersect_with(r, &mut c)).collect();
+            let shadows: Vec<bool> = rays.iter().map(|r| w.occluded(r)).collect();
+            oabvh::wide::set_avx(true);
+            (hits, shadows, c)
+        };
+        let (base, avx) = (run(false), run(true));
+        assert!(base.0.iter().filter(|h| h.is_some()).count() > rays.len() / 4);
+        assert_eq!(base.0, avx.0, "{hull:?}: closest hits differ");
+        assert_eq!(base.1, avx.1, "{hull:?}: shadow answers differ");
+        assert_eq!(base.2, avx.2, "{hull:?}: counts differ");
+    }
+}

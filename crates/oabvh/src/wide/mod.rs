@@ -17,6 +17,7 @@ mod lanes;
 mod traverse;
 
 pub use blocks::{TriBlock, LANES};
+pub use traverse::set_avx;
 
 use crate::bvh::{Bvh, HullKind};
 use crate::geom::rotations::{Frame, IDENTITY};

@@ -39,17 +39,33 @@ struct Local {
     tmin: f32,
 }
 
-/// Slab test of a node's children: a bit mask of children hit, and their entry distances.
+/// The ray's origin and 1/direction in node `n`'s frame.
 #[inline(always)]
-fn test_node<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32, [f32; WIDTH]) {
-    let (o, inv) = if ROTATE {
+fn in_frame<const ROTATE: bool>(n: &WideNode, l: &Local) -> (Vec3, Vec3) {
+    if ROTATE {
         let r = &n.rot;
         let o = Vec3::new(r[0].dot(l.o), r[1].dot(l.o), r[2].dot(l.o));
         let d = Vec3::new(r[0].dot(l.d), r[1].dot(l.d), r[2].dot(l.d));
         (o, safe_inv(d))
     } else {
         (l.o, l.inv)
-    };
+    }
+}
+
+/// Slab test of a node's children: a bit mask of children hit, and their entry distances.
+/// With `AVX`, all eight lanes at once (only called where the CPU has AVX); the same
+/// operations in the same order, so the same answers bit for bit.
+#[inline(always)]
+fn test_node<const ROTATE: bool, const AVX: bool>(
+    n: &WideNode,
+    l: &Local,
+    tmax: f32,
+) -> (u32, [f32; WIDTH]) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        return test_node_avx::<ROTATE>(n, l, tmax);
+    }
+    let (o, inv) = in_frame::<ROTATE>(n, l);
     let mut mask = 0u32;
     let mut dist = [0f32; WIDTH];
     for g in 0..GROUPS {
@@ -73,8 +89,37 @@ fn test_node<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32, [f
     (mask & ((1u32 << n.len) - 1), dist)
 }
 
+/// [`test_node`] on one 256-bit register of eight lanes.
+#[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn traverse<const ROTATE: bool, const ANY: bool>(
+fn test_node_avx<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32, [f32; WIDTH]) {
+    use std::arch::x86_64::*;
+    const _: () = assert!(WIDTH == 8 && GROUPS == 2);
+    let (o, inv) = in_frame::<ROTATE>(n, l);
+    let mut dist = [0f32; WIDTH];
+    // SAFETY: only reached from `traverse_avx`, which runs where the CPU has AVX; each
+    // plane row is eight contiguous f32 (two groups of four) at a 32-byte boundary of
+    // the 32-byte aligned node, and the store writes the eight floats of `dist`.
+    let mask = unsafe {
+        let mut near = _mm256_set1_ps(l.tmin);
+        let mut far = _mm256_set1_ps(tmax);
+        for a in 0..3 {
+            let inv_a = _mm256_set1_ps(inv[a]);
+            let lo = _mm256_load_ps(n.planes[a].as_ptr().cast::<f32>());
+            let hi = _mm256_load_ps(n.planes[a + 3].as_ptr().cast::<f32>());
+            let t0 = _mm256_mul_ps(_mm256_sub_ps(lo, _mm256_set1_ps(o[a] + l.pad)), inv_a);
+            let t1 = _mm256_mul_ps(_mm256_sub_ps(hi, _mm256_set1_ps(o[a] - l.pad)), inv_a);
+            near = _mm256_max_ps(near, _mm256_min_ps(t0, t1));
+            far = _mm256_min_ps(far, _mm256_max_ps(t0, t1));
+        }
+        _mm256_storeu_ps(dist.as_mut_ptr(), near);
+        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32
+    };
+    (mask & ((1u32 << n.len) - 1), dist)
+}
+
+#[inline(always)]
+fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
     w: &WideBvh,
     ray: &Ray,
     c: &mut Counters,
@@ -101,7 +146,7 @@ fn traverse<const ROTATE: bool, const ANY: bool>(
         while cur & LEAF == 0 {
             let n = &w.nodes[cur as usize];
             c.node_tests += n.len as u64;
-            let (mut mask, near) = test_node::<ROTATE>(n, &l, best.hit.t);
+            let (mut mask, near) = test_node::<ROTATE, AVX>(n, &l, best.hit.t);
             if mask == 0 {
                 continue 'pop;
             }
@@ -169,12 +214,45 @@ fn traverse<const ROTATE: bool, const ANY: bool>(
     best.finish(c)
 }
 
+/// Whether the traversal may use AVX where the CPU has it (see [`set_avx`]).
+static AVX_ALLOWED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
+
+/// Lets the wide traversal use AVX where the CPU has it (the default) or keeps it to the
+/// SSE baseline, for tests and comparisons: both return the same hits and counts.
+pub fn set_avx(allowed: bool) {
+    AVX_ALLOWED.store(allowed, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// The traversal compiled for AVX (the node test on eight lanes at once).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn traverse_avx<const ROTATE: bool, const ANY: bool>(
+    w: &WideBvh,
+    ray: &Ray,
+    c: &mut Counters,
+) -> Option<Hit> {
+    traverse::<ROTATE, ANY, true>(w, ray, c)
+}
+
 impl WideBvh {
     fn dispatch<const ANY: bool>(&self, ray: &Ray, c: &mut Counters) -> Option<Hit> {
+        #[cfg(target_arch = "x86_64")]
+        if AVX_ALLOWED.load(std::sync::atomic::Ordering::Relaxed)
+            && std::is_x86_feature_detected!("avx")
+        {
+            // SAFETY: the CPU was just checked to have AVX.
+            return unsafe {
+                if self.rotated {
+                    traverse_avx::<true, ANY>(self, ray, c)
+                } else {
+                    traverse_avx::<false, ANY>(self, ray, c)
+                }
+            };
+        }
         if self.rotated {
-            traverse::<true, ANY>(self, ray, c)
+            traverse::<true, ANY, false>(self, ray, c)
         } else {
-            traverse::<false, ANY>(self, ray, c)
+            traverse::<false, ANY, false>(self, ray, c)
         }
     }
 
