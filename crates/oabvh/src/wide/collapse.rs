@@ -29,13 +29,13 @@ fn ranges(bvh: &Bvh) -> Vec<(u32, u32)> {
 
 /// Which binary subtrees become one leaf: the SAH with a binary node costing 1 and a
 /// block of up to four triangles `tri_cost`, bottom up.
-fn leaf_choice(bvh: &Bvh, ranges: &[(u32, u32)], opts: &WideOptions) -> Vec<bool> {
+fn leaf_choice(bvh: &Bvh, areas: &[f32], ranges: &[(u32, u32)], opts: &WideOptions) -> Vec<bool> {
     let n = bvh.nodes.len();
     let mut cost = vec![0f64; n];
     let mut leaf = vec![false; n];
     for i in (0..n).rev() {
         let node = bvh.nodes[i];
-        let sa = bvh.hulls.surface_area(i) as f64;
+        let sa = areas[i] as f64;
         let count = (ranges[i].1 - ranges[i].0) as f64;
         let as_leaf = opts.tri_cost as f64 * (count / LANES as f64).ceil() * sa;
         if node.is_leaf() {
@@ -88,8 +88,12 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         ));
     }
     let ranges = ranges(bvh);
-    let leaf = leaf_choice(bvh, &ranges, opts);
-    let area = |i: u32| bvh.hulls.surface_area(i as usize);
+    let areas: Vec<f32> = (0..bvh.nodes.len())
+        .into_par_iter()
+        .map(|i| bvh.hulls.surface_area(i))
+        .collect();
+    let leaf = leaf_choice(bvh, &areas, &ranges, opts);
+    let area = |i: u32| areas[i as usize];
 
     // Topology, root first; a root that is a leaf becomes a node with one leaf child.
     let mut plans: Vec<Plan> = Vec::new();
@@ -147,19 +151,29 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
             }
         }
     }
-    let mut blocks = vec![TriBlock::EMPTY; next_block as usize];
-    let mut prim_ids = vec![u32::MAX; blocks.len() * LANES];
-    for &(b, first) in &leaves {
-        let (s, e) = ranges[b as usize];
-        for (j, i) in (s..e).enumerate() {
-            let slot = first as usize * LANES + j;
-            blocks[slot / LANES].set(slot % LANES, &bvh.triangles[i as usize]);
-            prim_ids[slot] = bvh.prim_ids[i as usize];
-        }
-    }
+    // Each leaf's blocks, in the order they were handed out.
+    let (blocks, prim_ids): (Vec<TriBlock>, Vec<[u32; LANES]>) = leaves
+        .par_iter()
+        .flat_map_iter(|&(b, _)| {
+            let (s, e) = ranges[b as usize];
+            (s..e).step_by(LANES).map(move |first| {
+                let mut block = TriBlock::EMPTY;
+                let mut prims = [u32::MAX; LANES];
+                for (lane, i) in (first..e.min(first + LANES as u32)).enumerate() {
+                    block.set(lane, &bvh.triangles[i as usize]);
+                    prims[lane] = bvh.prim_ids[i as usize];
+                }
+                (block, prims)
+            })
+        })
+        .unzip();
+    debug_assert_eq!(blocks.len(), next_block as usize);
+    debug_assert!(leaves.last().is_none_or(|&(b, first)| {
+        first + (ranges[b as usize].1 - ranges[b as usize].0).div_ceil(LANES as u32) == next_block
+    }));
     let mut w = finish(bvh, plans, &ranges);
     w.blocks = blocks;
-    w.prim_ids = prim_ids;
+    w.prim_ids = prim_ids.into_flattened();
     Ok(w)
 }
 
@@ -171,21 +185,25 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
 /// the largest |p − c|₁ of its exact value, and turning the bounds into f32 planes rounds
 /// by ε more. Widening by 8ε of that magnitude covers all of it.
 fn scan(frame: &Frame, c: Vec3, tris: &[[Vec3; 3]]) -> (DVec3, DVec3) {
-    let [r0, r1, r2] = frame.map(Vec3A::from);
+    // Columns of the rotation, so each vertex costs three vertical multiply-adds.
+    let [r0, r1, r2] = *frame;
+    let col = |a: usize| Vec3A::new(r0[a], r1[a], r2[a]);
+    let (c0, c1, c2) = (col(0), col(1), col(2));
     let c = Vec3A::from(c);
     let mut lo = Vec3A::INFINITY;
     let mut hi = Vec3A::NEG_INFINITY;
-    let mut mag = 0f32;
+    // Componentwise largest |p − c|: its sum bounds every |p − c|₁.
+    let mut big = Vec3A::ZERO;
     for t in tris {
         for &v in t {
             let d = Vec3A::from(v) - c;
-            let f = Vec3A::new(r0.dot(d), r1.dot(d), r2.dot(d));
+            let f = c0 * d.x + c1 * d.y + c2 * d.z;
             lo = lo.min(f);
             hi = hi.max(f);
-            mag = mag.max(d.abs().element_sum());
+            big = big.max(d.abs());
         }
     }
-    let pad = Vec3A::splat(8.0 * crate::geom::EPS * mag + f32::MIN_POSITIVE);
+    let pad = Vec3A::splat(8.0 * crate::geom::EPS * big.element_sum() + f32::MIN_POSITIVE);
     ((lo - pad).as_dvec3(), (hi + pad).as_dvec3())
 }
 
