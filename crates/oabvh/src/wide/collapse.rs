@@ -282,7 +282,7 @@ fn finish(bvh: &Bvh, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> WideBvh {
             };
             let mut node = WideNode {
                 planes: [[[0.0; 4]; GROUPS]; 6],
-                rot,
+                cols: super::transpose(&rot),
                 child: [0; WIDTH],
                 len: p.len as u32,
             };
@@ -302,7 +302,7 @@ fn finish(bvh: &Bvh, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> WideBvh {
             node
         })
         .collect();
-    let rotated = nodes.iter().any(|n| n.rot != IDENTITY);
+    let rotated = nodes.iter().any(|n| n.cols != IDENTITY);
     WideBvh {
         nodes,
         prim_ids: Vec::new(),

@@ -61,8 +61,8 @@ pub const MAX_LEAF: u32 = 16;
 
 /// One wide node: up to eight children whose boxes are given in the node's frame.
 ///
-/// A point p is in child i's box when `plane(a, i) ≤ rot[a]·(p − c) ≤ plane(3 + a, i)` for
-/// each axis a (evaluated exactly), c being [`WideBvh::origin`]. A child reference is a
+/// A point p is in child i's box when `plane(a, i) ≤ rot()[a]·(p − c) ≤ plane(3 + a, i)`
+/// for each axis a (evaluated exactly), c being [`WideBvh::origin`]. A child reference is a
 /// wide node index, or `LEAF | (count − 1) << 27 | first` for a leaf of `count` triangles
 /// in the blocks from `first` on (the last block's lanes beyond `count` are empty).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -71,8 +71,10 @@ pub struct WideNode {
     /// Lower bounds on x, y, z then upper bounds on x, y, z, one lane per child, in groups
     /// of four lanes (one SSE register each); [`WideNode::plane`] reads one.
     pub planes: [[[f32; 4]; GROUPS]; 6],
-    /// Rows of the world→frame rotation (the identity in axis aligned hierarchies).
-    pub rot: Frame,
+    /// Columns of the world→frame rotation (the identity in axis aligned hierarchies):
+    /// the traversal rotates the ray as `cols[0]·o.x + cols[1]·o.y + cols[2]·o.z`, three
+    /// vector multiply-adds; [`WideNode::rot`] gives the rows.
+    pub cols: [Vec3; 3],
     /// Child references.
     pub child: [u32; WIDTH],
     /// Number of children (1 to 8); lanes beyond it are never reported as hit.
@@ -80,6 +82,11 @@ pub struct WideNode {
 }
 
 impl WideNode {
+    /// Rows of the world→frame rotation: the node's frame axes.
+    pub fn rot(&self) -> Frame {
+        transpose(&self.cols)
+    }
+
     /// Plane `p` (0–2 lower x, y, z; 3–5 upper) of child `i`.
     pub fn plane(&self, p: usize, i: usize) -> f32 {
         self.planes[p][i / 4][i % 4]
@@ -107,6 +114,11 @@ impl WideNode {
 // Six planes × eight lanes, the rotation, eight references and the count: 264 bytes,
 // padded to 288 by the 32-byte alignment.
 const _: () = assert!(std::mem::size_of::<WideNode>() == 288);
+
+/// The transpose of a 3×3 matrix given as three vectors.
+pub(crate) fn transpose(m: &[Vec3; 3]) -> [Vec3; 3] {
+    std::array::from_fn(|i| Vec3::new(m[0][i], m[1][i], m[2][i]))
+}
 
 /// Decodes a child reference.
 #[inline(always)]
@@ -205,7 +217,7 @@ impl WideBvh {
             leaves,
             mean_leaf: leaf_tris as f64 / leaves.max(1) as f64,
             mean_children: children as f64 / self.nodes.len().max(1) as f64,
-            rotated_nodes: self.nodes.iter().filter(|n| n.rot != IDENTITY).count(),
+            rotated_nodes: self.nodes.iter().filter(|n| n.cols != IDENTITY).count(),
             bytes: self.nodes.len() * std::mem::size_of::<WideNode>()
                 + self.blocks.len() * (std::mem::size_of::<TriBlock>() + 4 * LANES),
         }
@@ -236,7 +248,7 @@ impl WideBvh {
         let holds = |path: &[(u32, usize)], p: Vec3| -> Option<(u32, usize)> {
             path.iter().copied().find(|&(n, lane)| {
                 let node = &self.nodes[n as usize];
-                let f = to_frame(&node.rot, self.origin, p);
+                let f = to_frame(&node.rot(), self.origin, p);
                 (0..3).any(|a| {
                     f[a] < node.plane(a, lane) as f64 || f[a] > node.plane(3 + a, lane) as f64
                 })

@@ -13,39 +13,42 @@ use super::lanes::F4;
 use super::{decode, WideBvh, WideNode, GROUPS, LANES, LEAF, WIDTH};
 use crate::geom::{Hit, PreparedRay, Ray};
 use crate::traverse::{Closest, Counters, Stack};
-use glam::Vec3;
+use glam::Vec3A;
 
 /// Direction components smaller than this are replaced by it, so that 1/d is finite and
 /// the slab distances are never 0·∞ = NaN; a nearly parallel ray then gets huge but
 /// correctly ordered slab distances, which keeps the test conservative.
 const TINY: f32 = 1e-30;
 
+/// 1/d with components smaller than [`TINY`] replaced by it, all lanes at once.
 #[inline(always)]
-fn safe_inv(d: Vec3) -> Vec3 {
-    let fix = |x: f32| if x.abs() < TINY { TINY } else { x };
-    Vec3::ONE / Vec3::new(fix(d.x), fix(d.y), fix(d.z))
+fn safe_inv(d: Vec3A) -> Vec3A {
+    let tiny = d.abs().cmplt(Vec3A::splat(TINY));
+    Vec3A::ONE / Vec3A::select(tiny, Vec3A::splat(TINY), d)
 }
 
 /// The ray in scene-centred coordinates, as every node's test needs it.
 struct Local {
     /// Origin minus the hierarchy's origin.
-    o: Vec3,
-    /// Direction.
-    d: Vec3,
+    o: Vec3A,
     /// 1/d (with tiny components replaced) for the axis aligned case.
-    inv: Vec3,
+    inv: Vec3A,
+    /// Each component of the origin and of the direction in all lanes.
+    o_splat: [Vec3A; 3],
+    d_splat: [Vec3A; 3],
     /// Slab padding.
     pad: f32,
     tmin: f32,
 }
 
-/// The ray's origin and 1/direction in node `n`'s frame.
+/// The ray's origin and 1/direction in node `n`'s frame. The rotation sums
+/// `c₀·x + c₁·y + c₂·z` in the order of a row's dot product, so it rounds the same.
 #[inline(always)]
-fn in_frame<const ROTATE: bool>(n: &WideNode, l: &Local) -> (Vec3, Vec3) {
+fn in_frame<const ROTATE: bool>(n: &WideNode, l: &Local) -> (Vec3A, Vec3A) {
     if ROTATE {
-        let r = &n.rot;
-        let o = Vec3::new(r[0].dot(l.o), r[1].dot(l.o), r[2].dot(l.o));
-        let d = Vec3::new(r[0].dot(l.d), r[1].dot(l.d), r[2].dot(l.d));
+        let [c0, c1, c2] = n.cols.map(Vec3A::from);
+        let o = c0 * l.o_splat[0] + c1 * l.o_splat[1] + c2 * l.o_splat[2];
+        let d = c0 * l.d_splat[0] + c1 * l.d_splat[1] + c2 * l.d_splat[2];
         (o, safe_inv(d))
     } else {
         (l.o, l.inv)
@@ -126,10 +129,13 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
 ) -> Option<Hit> {
     c.rays += 1;
     let r = PreparedRay::new(ray).padded_for(&w.bounds);
+    let o = Vec3A::from(ray.origin - w.origin);
+    let d = Vec3A::from(ray.dir);
     let l = Local {
-        o: ray.origin - w.origin,
-        d: ray.dir,
-        inv: safe_inv(ray.dir),
+        o,
+        inv: safe_inv(d),
+        o_splat: [o.x, o.y, o.z].map(Vec3A::splat),
+        d_splat: [d.x, d.y, d.z].map(Vec3A::splat),
         pad: r.pad,
         tmin: ray.tmin,
     };
