@@ -56,7 +56,7 @@ fn in_frame<const ROTATE: bool>(n: &WideNode, l: &Local) -> (Vec3A, Vec3A) {
 }
 
 /// Slab test of a node's children: a bit mask of children hit, and their entry distances.
-/// With `AVX`, all eight lanes at once (only called where the CPU has AVX); the same
+/// With `AVX`, all eight lanes at once (only called where the CPU has AVX2); the same
 /// operations in the same order, so the same answers bit for bit.
 #[inline(always)]
 fn test_node<const ROTATE: bool, const AVX: bool>(
@@ -100,7 +100,7 @@ fn test_node_avx<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32
     const _: () = assert!(WIDTH == 8 && GROUPS == 2);
     let (o, inv) = in_frame::<ROTATE>(n, l);
     let mut dist = [0f32; WIDTH];
-    // SAFETY: only reached from `traverse_avx`, which runs where the CPU has AVX; each
+    // SAFETY: only reached from `traverse_avx`, which runs where the CPU has AVX2; each
     // plane row is eight contiguous f32 (two groups of four) at a 32-byte boundary of
     // the 32-byte aligned node, and the store writes the eight floats of `dist`.
     let mask = unsafe {
@@ -220,18 +220,18 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
     best.finish(c)
 }
 
-/// Whether the traversal may use AVX where the CPU has it (see [`set_avx`]).
+/// Whether the traversal may use AVX2 where the CPU has it (see [`set_avx`]).
 static AVX_ALLOWED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
 
-/// Lets the wide traversal use AVX where the CPU has it (the default) or keeps it to the
+/// Lets the wide traversal use AVX2 where the CPU has it (the default) or keeps it to the
 /// SSE baseline, for tests and comparisons: both return the same hits and counts.
 pub fn set_avx(allowed: bool) {
     AVX_ALLOWED.store(allowed, std::sync::atomic::Ordering::Relaxed);
 }
 
-/// The traversal compiled for AVX (the node test on eight lanes at once).
+/// The traversal compiled for AVX2 (the node test on eight lanes at once).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
+#[target_feature(enable = "avx2")]
 fn traverse_avx<const ROTATE: bool, const ANY: bool>(
     w: &WideBvh,
     ray: &Ray,
@@ -244,9 +244,9 @@ impl WideBvh {
     fn dispatch<const ANY: bool>(&self, ray: &Ray, c: &mut Counters) -> Option<Hit> {
         #[cfg(target_arch = "x86_64")]
         if AVX_ALLOWED.load(std::sync::atomic::Ordering::Relaxed)
-            && std::is_x86_feature_detected!("avx")
+            && std::is_x86_feature_detected!("avx2")
         {
-            // SAFETY: the CPU was just checked to have AVX.
+            // SAFETY: the CPU was just checked to have AVX2.
             return unsafe {
                 if self.rotated {
                     traverse_avx::<true, ANY>(self, ray, c)
