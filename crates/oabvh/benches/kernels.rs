@@ -74,6 +74,26 @@ fn triangle_test(c: &mut Criterion) {
             black_box(hits)
         })
     });
+    // The same pairs, four triangles per SIMD test (the wide form's leaves).
+    let blocks: Vec<(usize, oabvh::wide::TriBlock)> = pairs
+        .chunks(4)
+        .map(|c| {
+            let mut b = oabvh::wide::TriBlock::EMPTY;
+            for (lane, &(_, k)) in c.iter().enumerate() {
+                b.set(lane, &tris[k]);
+            }
+            (c[0].0, b)
+        })
+        .collect();
+    g.bench_function("watertight, four per SIMD test", |b| {
+        b.iter(|| {
+            let mut hits = 0u32;
+            for (i, blk) in &blocks {
+                hits += blk.intersect(&rays[*i], f32::INFINITY).0.count_ones();
+            }
+            black_box(hits)
+        })
+    });
     g.finish();
 }
 

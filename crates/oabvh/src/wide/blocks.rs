@@ -49,59 +49,59 @@ impl TriBlock {
     }
 }
 
-/// Lanes (bit i for lane i) of `valid` that `ray` hits with `tmin < t < tmax`, and each
-/// lane's distance.
-#[inline(always)]
-pub(crate) fn intersect_block(
-    r: &PreparedRay,
-    b: &TriBlock,
-    valid: u32,
-    tmax: f32,
-) -> (u32, [f32; LANES]) {
-    let o = r.ray.origin;
-    // Corner minus origin, as `v − o` in the scalar test.
-    let rel = |c: usize| {
-        [
-            F4::load(&b.v[c][0]).sub(F4::splat(o.x)),
-            F4::load(&b.v[c][1]).sub(F4::splat(o.y)),
-            F4::load(&b.v[c][2]).sub(F4::splat(o.z)),
-        ]
-    };
-    // p.x·r.x + p.y·r.y + p.z·r.z, left to right like the scalar shear.
-    let shear = |row: Vec3, p: &[F4; 3]| {
-        p[0].mul(F4::splat(row.x))
-            .add(p[1].mul(F4::splat(row.y)))
-            .add(p[2].mul(F4::splat(row.z)))
-    };
-    let (a, bb, c) = (rel(0), rel(1), rel(2));
-    let (ax, ay) = (shear(r.sx, &a), shear(r.sy, &a));
-    let (bx, by) = (shear(r.sx, &bb), shear(r.sy, &bb));
-    let (cx, cy) = (shear(r.sx, &c), shear(r.sy, &c));
-    let u = cx.mul(by).sub(cy.mul(bx));
-    let v = ax.mul(cy).sub(ay.mul(cx));
-    let w = bx.mul(ay).sub(by.mul(ax));
-    let zero = F4::splat(0.0);
-    let on_edge = (u.eq_mask(zero) | v.eq_mask(zero) | w.eq_mask(zero)) & valid;
-    let neg = u.lt_mask(zero) | v.lt_mask(zero) | w.lt_mask(zero);
-    let pos = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
-    let det = u.add(v).add(w);
-    let (az, bz, cz) = (shear(r.sz, &a), shear(r.sz, &bb), shear(r.sz, &c));
-    let t = u.mul(az).add(v.mul(bz)).add(w.mul(cz)).div(det);
-    let in_range = F4::splat(r.ray.tmin).lt_mask(t) & t.lt_mask(F4::splat(tmax));
-    let mut hit = valid & !on_edge & !(neg & pos) & !det.eq_mask(zero) & in_range;
-    let mut ts = t.to_array();
-    let mut edge = on_edge;
-    while edge != 0 {
-        let lane = edge.trailing_zeros() as usize;
-        edge &= edge - 1;
-        if let Some(tri) = b.get(lane) {
-            if let Some(t) = intersect_triangle(r, &tri, tmax) {
-                hit |= 1 << lane;
-                ts[lane] = t;
+impl TriBlock {
+    /// The lanes (bit i for lane i) whose triangle `ray` hits with `tmin < t < tmax`, and
+    /// each lane's distance (meaningful only for those lanes): lane for lane what
+    /// [`intersect_triangle`] returns, bit for bit.
+    #[inline(always)]
+    pub fn intersect(&self, r: &PreparedRay, tmax: f32) -> (u32, [f32; LANES]) {
+        let b = self;
+        let o = r.ray.origin;
+        // Corner minus origin, as `v − o` in the scalar test.
+        let rel = |c: usize| {
+            [
+                F4::load(&b.v[c][0]).sub(F4::splat(o.x)),
+                F4::load(&b.v[c][1]).sub(F4::splat(o.y)),
+                F4::load(&b.v[c][2]).sub(F4::splat(o.z)),
+            ]
+        };
+        // p.x·r.x + p.y·r.y + p.z·r.z, left to right like the scalar shear.
+        let shear = |row: Vec3, p: &[F4; 3]| {
+            p[0].mul(F4::splat(row.x))
+                .add(p[1].mul(F4::splat(row.y)))
+                .add(p[2].mul(F4::splat(row.z)))
+        };
+        let (a, bb, c) = (rel(0), rel(1), rel(2));
+        let (ax, ay) = (shear(r.sx, &a), shear(r.sy, &a));
+        let (bx, by) = (shear(r.sx, &bb), shear(r.sy, &bb));
+        let (cx, cy) = (shear(r.sx, &c), shear(r.sy, &c));
+        let u = cx.mul(by).sub(cy.mul(bx));
+        let v = ax.mul(cy).sub(ay.mul(cx));
+        let w = bx.mul(ay).sub(by.mul(ax));
+        let zero = F4::splat(0.0);
+        // NaN lanes (empty) compare false everywhere: never on an edge, never in range.
+        let on_edge = u.eq_mask(zero) | v.eq_mask(zero) | w.eq_mask(zero);
+        let neg = u.lt_mask(zero) | v.lt_mask(zero) | w.lt_mask(zero);
+        let pos = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
+        let det = u.add(v).add(w);
+        let (az, bz, cz) = (shear(r.sz, &a), shear(r.sz, &bb), shear(r.sz, &c));
+        let t = u.mul(az).add(v.mul(bz)).add(w.mul(cz)).div(det);
+        let in_range = F4::splat(r.ray.tmin).lt_mask(t) & t.lt_mask(F4::splat(tmax));
+        let mut hit = !on_edge & !(neg & pos) & !det.eq_mask(zero) & in_range;
+        let mut ts = t.to_array();
+        let mut edge = on_edge;
+        while edge != 0 {
+            let lane = edge.trailing_zeros() as usize;
+            edge &= edge - 1;
+            if let Some(tri) = b.get(lane) {
+                if let Some(t) = intersect_triangle(r, &tri, tmax) {
+                    hit |= 1 << lane;
+                    ts[lane] = t;
+                }
             }
         }
+        (hit, ts)
     }
-    (hit, ts)
 }
 
 /// Lanes of a leaf's block `k` (counting from 0) that hold its triangles, for a leaf of
@@ -123,7 +123,8 @@ mod tests {
     use crate::rng::Rng;
 
     /// Every lane gives the scalar test's answer bit for bit, on random triangles, on
-    /// rays through shared edges and vertices, with empty and zero-area lanes.
+    /// rays through shared edges and vertices, with empty and zero-area lanes (empty
+    /// lanes never hit).
     #[test]
     fn block_equals_scalar_test() {
         let mut rng = Rng::new(7);
@@ -162,7 +163,7 @@ mod tests {
             let ray = Ray::new(origin, target - origin);
             let r = PreparedRay::new(&ray);
             let tmax = if round % 7 == 0 { 1.0 } else { f32::INFINITY };
-            let (mask, ts) = intersect_block(&r, &b, valid, tmax);
+            let (mask, ts) = b.intersect(&r, tmax);
             for (lane, t) in tris.iter().enumerate() {
                 let expect = if valid & (1 << lane) != 0 {
                     intersect_triangle(&r, &crate::mesh::prepared_triangle(*t), tmax)

@@ -8,7 +8,7 @@
 //! rounding of the scene-centred origin, of the rotation and of the slab distances
 //! themselves (a few ε of that distance), so a ray grazing an edge is never lost.
 
-use super::blocks::{intersect_block, lanes_of};
+use super::blocks::lanes_of;
 use super::lanes::F4;
 use super::{decode, WideBvh, WideNode, GROUPS, LANES, LEAF, WIDTH};
 use crate::geom::{Hit, PreparedRay, Ray};
@@ -203,9 +203,9 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
         };
         for k in 0..count.div_ceil(LANES as u32) {
             let b = (first + k) as usize;
-            let valid = lanes_of(k, count);
-            c.tri_tests += valid.count_ones() as u64;
-            let (mut hit, ts) = intersect_block(&r, &w.blocks[b], valid, best.limit());
+            // Lanes beyond the leaf are empty (NaN) and never hit; only the count needs them.
+            c.tri_tests += lanes_of(k, count).count_ones() as u64;
+            let (mut hit, ts) = w.blocks[b].intersect(&r, best.limit());
             while hit != 0 {
                 let lane = hit.trailing_zeros() as usize;
                 hit &= hit - 1;
