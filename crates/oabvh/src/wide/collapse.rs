@@ -13,45 +13,39 @@ use rayon::prelude::*;
 /// it by its children's hulls.
 const SCAN_ESTIMATE: u32 = 4;
 
-/// Per binary node: its range of stored triangles (subtrees are contiguous in leaf order).
-fn ranges(bvh: &Bvh) -> Vec<(u32, u32)> {
-    let mut r = vec![(0u32, 0u32); bvh.nodes.len()];
-    for i in (0..bvh.nodes.len()).rev() {
-        let n = bvh.nodes[i];
-        r[i] = if n.is_leaf() {
-            (n.first, n.first + n.count)
-        } else {
-            (r[n.first as usize].0, r[n.first as usize + 1].1)
-        };
-    }
-    r
-}
-
-/// Which binary subtrees become one leaf: the SAH with a binary node costing 1 and a
-/// block of up to four triangles `tri_cost`, bottom up.
-fn leaf_choice(bvh: &Bvh, areas: &[f32], ranges: &[(u32, u32)], opts: &WideOptions) -> Vec<bool> {
+/// Per binary node, in one bottom-up pass: its range of stored triangles (subtrees are
+/// contiguous in leaf order) and whether it becomes one leaf, by the SAH with a binary
+/// node costing 1 and a block of up to four triangles `tri_cost`.
+fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> (Vec<(u32, u32)>, Vec<bool>) {
     let n = bvh.nodes.len();
+    let mut range = vec![(0u32, 0u32); n];
     let mut cost = vec![0f64; n];
     let mut leaf = vec![false; n];
     for i in (0..n).rev() {
         let node = bvh.nodes[i];
+        let (f, g) = (node.first as usize, node.first as usize + 1);
+        range[i] = if node.is_leaf() {
+            (node.first, node.first + node.count)
+        } else {
+            (range[f].0, range[g].1)
+        };
         let sa = areas[i] as f64;
-        let count = (ranges[i].1 - ranges[i].0) as f64;
-        let as_leaf = opts.tri_cost as f64 * (count / LANES as f64).ceil() * sa;
+        let count = range[i].1 - range[i].0;
+        let as_leaf = opts.tri_cost as f64 * count.div_ceil(LANES as u32) as f64 * sa;
         if node.is_leaf() {
             cost[i] = as_leaf;
             leaf[i] = true;
             continue;
         }
-        let keep = sa + cost[node.first as usize] + cost[node.first as usize + 1];
-        if count <= opts.max_leaf as f64 && as_leaf <= keep {
+        let keep = sa + cost[f] + cost[g];
+        if count <= opts.max_leaf && as_leaf <= keep {
             cost[i] = as_leaf;
             leaf[i] = true;
         } else {
             cost[i] = keep;
         }
     }
-    leaf
+    (range, leaf)
 }
 
 /// What a wide node is made of, before fitting: its binary node and its children's.
@@ -87,12 +81,11 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
             n.count
         ));
     }
-    let ranges = ranges(bvh);
     let areas: Vec<f32> = (0..bvh.nodes.len())
         .into_par_iter()
         .map(|i| bvh.hulls.surface_area(i))
         .collect();
-    let leaf = leaf_choice(bvh, &areas, &ranges, opts);
+    let (ranges, leaf) = leaf_choice(bvh, &areas, opts);
     let area = |i: u32| areas[i as usize];
 
     // Topology, root first; a root that is a leaf becomes a node with one leaf child.
@@ -101,9 +94,9 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     // position in `plans`, and siblings are adjacent in memory.
     let mut todo = std::collections::VecDeque::from([0u32]);
     let mut next = 1u32;
-    // Leaves as (binary node, first block), blocks handed out in the same order.
-    let mut leaves: Vec<(u32, u32)> = Vec::new();
-    let mut next_block = 0u32;
+    // Each block's first triangle (in the binary hierarchy's order) and triangle count,
+    // blocks handed out leaf by leaf as leaves are met.
+    let mut block_src: Vec<(u32, u32)> = Vec::new();
     while let Some(b) = todo.pop_front() {
         let mut kids = [0u32; WIDTH];
         let mut len = 1;
@@ -128,10 +121,13 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         for k in 0..len {
             let c = kids[k] as usize;
             refs[k] = if leaf[c] {
-                let count = ranges[c].1 - ranges[c].0;
-                leaves.push((c as u32, next_block));
-                let r = leaf_ref(next_block, count);
-                next_block += count.div_ceil(LANES as u32);
+                let (s, e) = ranges[c];
+                let r = leaf_ref(block_src.len() as u32, e - s);
+                block_src.extend(
+                    (s..e)
+                        .step_by(LANES)
+                        .map(|f| (f, (e - f).min(LANES as u32))),
+                );
                 r
             } else {
                 let id = next;
@@ -151,26 +147,17 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
             }
         }
     }
-    // Each leaf's blocks, in the order they were handed out.
-    let (blocks, prim_ids): (Vec<TriBlock>, Vec<[u32; LANES]>) = leaves
-        .par_iter()
-        .flat_map_iter(|&(b, _)| {
-            let (s, e) = ranges[b as usize];
-            (s..e).step_by(LANES).map(move |first| {
-                let mut block = TriBlock::EMPTY;
-                let mut prims = [u32::MAX; LANES];
-                for (lane, i) in (first..e.min(first + LANES as u32)).enumerate() {
-                    block.set(lane, &bvh.triangles[i as usize]);
-                    prims[lane] = bvh.prim_ids[i as usize];
-                }
-                (block, prims)
-            })
-        })
-        .unzip();
-    debug_assert_eq!(blocks.len(), next_block as usize);
-    debug_assert!(leaves.last().is_none_or(|&(b, first)| {
-        first + (ranges[b as usize].1 - ranges[b as usize].0).div_ceil(LANES as u32) == next_block
-    }));
+    let fill = |&(first, n): &(u32, u32)| {
+        let mut block = TriBlock::EMPTY;
+        let mut prims = [u32::MAX; LANES];
+        for (lane, i) in (first..first + n).enumerate() {
+            block.set(lane, &bvh.triangles[i as usize]);
+            prims[lane] = bvh.prim_ids[i as usize];
+        }
+        (block, prims)
+    };
+    let (blocks, prim_ids): (Vec<TriBlock>, Vec<[u32; LANES]>) =
+        block_src.par_iter().map(fill).unzip();
     let mut w = finish(bvh, plans, &ranges);
     w.blocks = blocks;
     w.prim_ids = prim_ids.into_flattened();
