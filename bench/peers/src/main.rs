@@ -326,6 +326,7 @@ fn main() {
         };
         let tracers: Vec<(&str, Make)> = vec![
             ("oabvh ploc+obb", oab(Builder::Ploc, HullKind::Obb)),
+            ("oabvh ploc+aabb", oab(Builder::Ploc, HullKind::Aabb)),
             ("oabvh sah+aabb", oab(Builder::Sah, HullKind::Aabb)),
             ("oabvh sah+obb", oab(Builder::Sah, HullKind::Obb)),
             ("embree low", emb(embree3::BuildQuality::LOW)),
