@@ -101,8 +101,9 @@ impl Stack {
     }
 }
 
-/// The closest hit so far, shared by the binary and the wide traversal: the leaf loop,
-/// its tie rule, and when the final hit was found (for the climb-out counts).
+/// The closest hit so far, shared by the binary and the wide traversal: the range a
+/// triangle must hit in, the tie rule, and when the final hit was found (for the climb-out
+/// counts); plus the binary hierarchy's one-triangle-at-a-time leaf loop.
 pub(crate) struct Closest {
     /// Best hit so far; its `t` culls everything farther (`ray.tmax` before any hit).
     pub(crate) hit: Hit,

@@ -47,9 +47,7 @@ impl TriBlock {
         let t = [corner(0), corner(1), corner(2)];
         (!t[0].x.is_nan()).then_some(t)
     }
-}
 
-impl TriBlock {
     /// The lanes (bit i for lane i) whose triangle `ray` hits with `tmin < t < tmax`, and
     /// each lane's distance (meaningful only for those lanes): lane for lane what
     /// [`intersect_triangle`] returns, bit for bit.

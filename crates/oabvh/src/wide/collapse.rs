@@ -158,10 +158,17 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     };
     let (blocks, prim_ids): (Vec<TriBlock>, Vec<[u32; LANES]>) =
         block_src.par_iter().map(fill).unzip();
-    let mut w = finish(bvh, plans, &ranges);
-    w.blocks = blocks;
-    w.prim_ids = prim_ids.into_flattened();
-    Ok(w)
+    let origin = bvh.bounds.center();
+    let nodes = fit_nodes(bvh, origin, plans, &ranges);
+    Ok(WideBvh {
+        rotated: nodes.iter().any(|n| n.cols != IDENTITY),
+        nodes,
+        prim_ids: prim_ids.into_flattened(),
+        blocks,
+        bounds: bvh.bounds,
+        origin,
+        hull: bvh.hull_kind(),
+    })
 }
 
 /// Interval of a set of points along the frame's axes, containing their exact frame
@@ -199,14 +206,14 @@ fn area(lo: DVec3, hi: DVec3) -> f64 {
     e.x * e.y + e.y * e.z + e.z * e.x
 }
 
-fn finish(bvh: &Bvh, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> WideBvh {
-    let origin = bvh.bounds.center();
+/// The planned nodes with their frames and child boxes, centred on `origin`.
+fn fit_nodes(bvh: &Bvh, origin: Vec3, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> Vec<WideNode> {
     let tris = &bvh.triangles;
     let sub = |b: u32| {
         let (s, e) = ranges[b as usize];
         &tris[s as usize..e as usize]
     };
-    let nodes: Vec<WideNode> = plans
+    plans
         .par_iter()
         .map(|p| {
             let kids = &p.kids[..p.len];
@@ -288,17 +295,7 @@ fn finish(bvh: &Bvh, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> WideBvh {
             }
             node
         })
-        .collect();
-    let rotated = nodes.iter().any(|n| n.cols != IDENTITY);
-    WideBvh {
-        nodes,
-        prim_ids: Vec::new(),
-        blocks: Vec::new(),
-        bounds: bvh.bounds,
-        origin,
-        rotated,
-        hull: bvh.hull_kind(),
-    }
+        .collect()
 }
 
 /// The largest f32 ≤ x.

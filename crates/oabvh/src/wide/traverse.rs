@@ -1,7 +1,8 @@
 //! Closest-hit and any-hit traversal of a [`WideBvh`]: the ray is rotated into each node's
-//! frame once, its eight child boxes are slab-tested together (two SSE groups of four),
-//! hit children are visited nearest first and anything farther than the best hit is
-//! skipped.
+//! frame once, its eight child boxes are slab-tested together (one AVX2 register where the
+//! CPU has AVX2, else two SSE groups of four), hit children are visited nearest first,
+//! anything farther than the best hit is skipped, and leaves are tested four triangles at
+//! a time ([`TriBlock::intersect`](super::TriBlock::intersect)).
 //!
 //! Conservative like the binary tests: every slab is widened by the ray's padding
 //! ([`PreparedRay::padded_for`]), 32ε of the distance to the scene, which covers the
