@@ -23,6 +23,7 @@ pub mod bvh;
 pub mod error;
 pub mod geom;
 pub mod io;
+mod memory;
 pub mod mesh;
 pub mod rays;
 pub mod rng;

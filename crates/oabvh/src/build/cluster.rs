@@ -11,6 +11,7 @@
 use super::fit::{Child, Fitter};
 use super::tree::BuildTree;
 use super::BuildOptions;
+use crate::memory::{huge_vec, huge_vec_of};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::ops::Range;
@@ -49,6 +50,9 @@ fn tie_broken(cost: f32, lo: usize, hi: usize) -> f32 {
 /// Clusters per parallel task.
 const CHUNK: usize = 2048;
 
+/// How many rows ahead the search prefetches the next new neighbour's shape.
+const PREFETCH_ROWS: usize = 8;
+
 /// Where the search finds cluster `i`'s shape: through the slot map, or in a local copy
 /// of a chunk's shapes (which keeps small shapes contiguous in cache).
 #[derive(Clone, Copy)]
@@ -63,6 +67,17 @@ impl<S> Shapes<'_, S> {
         match *self {
             Shapes::Slots(s, slot) => &s[slot[i] as usize],
             Shapes::Local(s, base) => &s[i - base],
+        }
+    }
+
+    /// Prefetches cluster `i`'s shape (if there is one) when it is read through the slot
+    /// map, where the hardware prefetcher cannot guess its address.
+    #[inline(always)]
+    fn prefetch(&self, i: usize) {
+        if let Shapes::Slots(s, slot) = *self {
+            if let Some(&k) = slot.get(i) {
+                crate::memory::prefetch(&s[k as usize]);
+            }
         }
     }
 }
@@ -82,6 +97,7 @@ fn best_pairs_portable<F: Fitter>(
     let lo = rows.start;
     for i in rows {
         let top = (i + r).min(m - 1);
+        shapes.prefetch(i + r + PREFETCH_ROWS);
         let a = shapes.get(i);
         let mut bi = best[i - lo];
         for j in i + 1..=top {
@@ -228,22 +244,23 @@ pub(crate) fn cluster<F: Fitter>(
     opts: &BuildOptions,
 ) -> BuildTree<F::Hull> {
     let n = tris.len();
-    let mut hulls: Vec<F::Hull> = Vec::with_capacity(2 * n - 1);
+    let mut hulls: Vec<F::Hull> = huge_vec(2 * n - 1);
     tris.par_iter()
         .map(|t| f.leaf_hull(t))
         .collect_into_vec(&mut hulls);
-    let mut children: Vec<[u32; 2]> = Vec::with_capacity(n.saturating_sub(1));
-    let mut shapes: Vec<F::Shape> = order
+    let mut children: Vec<[u32; 2]> = huge_vec(n.saturating_sub(1));
+    let mut shapes: Vec<F::Shape> = huge_vec(n);
+    order
         .par_iter()
         .map(|&i| f.leaf_shape(&tris[i as usize]))
-        .collect();
+        .collect_into_vec(&mut shapes);
     // Node id of the cluster in each slot.
     let mut slot_id = order;
     let mut slot: Vec<u32> = (0..n as u32).collect();
     let mut next_slot = vec![0u32; n];
-    let mut merged = vec![F::Shape::default(); n / 2];
-    let mut new_children = vec![[0u32; 2]; n / 2];
-    let mut new_hulls = vec![F::Hull::default(); n / 2];
+    let mut merged = huge_vec_of(n / 2, F::Shape::default());
+    let mut new_children = huge_vec_of(n / 2, [0u32; 2]);
+    let mut new_hulls = huge_vec_of(n / 2, F::Hull::default());
     while slot.len() > 1 {
         let m = slot.len();
         let nn = nearest(f, &shapes, &slot, search);
@@ -274,7 +291,18 @@ pub(crate) fn cluster<F: Fitter>(
             .enumerate()
             .for_each(|(c, (((out_slot, out_shapes), out_children), out_hulls))| {
                 let (mut k, mut p) = (0, 0);
-                for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
+                let end = ((c + 1) * CHUNK).min(m);
+                for i in c * CHUNK..end {
+                    // What a merge a few clusters on will read, through the slot map.
+                    if i + PREFETCH_ROWS < end {
+                        if let Fate::Merges(j) = fate(&nn, i + PREFETCH_ROWS) {
+                            let (si, sj) = (slot[i + PREFETCH_ROWS], slot[j]);
+                            crate::memory::prefetch(&shapes[si as usize]);
+                            crate::memory::prefetch(&shapes[sj as usize]);
+                            crate::memory::prefetch(&hulls[slot_id[si as usize] as usize]);
+                            crate::memory::prefetch(&hulls[slot_id[sj as usize] as usize]);
+                        }
+                    }
                     match fate(&nn, i) {
                         Fate::Stays => {
                             out_slot[k] = slot[i];

@@ -19,7 +19,7 @@ pub(crate) struct BuildTree<H> {
 }
 
 fn par_filled<T: Copy + Send + Sync>(len: usize, value: T) -> Vec<T> {
-    let mut v = Vec::with_capacity(len);
+    let mut v = crate::memory::huge_vec(len);
     (0..len)
         .into_par_iter()
         .map(|_| value)
