@@ -265,11 +265,26 @@ fn main() {
         args.drain(i..(i + 2).min(args.len()));
         v
     };
-    let res: u32 = take("--res").map_or(512, |s| s.parse().expect("--res N"));
+    const USAGE: &str = "usage: oabvh-peers [--res N] [--chart FILE.png] MESH…";
+    let fail = |msg: String| -> ! {
+        eprintln!("oabvh-peers: {msg}\n{USAGE}");
+        std::process::exit(2)
+    };
+    let res: u32 = match take("--res").map(|s| s.parse::<u32>()) {
+        None => 512,
+        Some(Ok(r)) if (1..=8192).contains(&r) => r,
+        Some(_) => fail("--res takes a resolution from 1 to 8192".into()),
+    };
     let chart_path = take("--chart").unwrap_or_else(|| "peers.png".into());
+    if args.iter().any(|a| a == "--help" || a == "-h") {
+        println!("{USAGE}");
+        return;
+    }
+    if let Some(flag) = args.iter().find(|a| a.starts_with('-')) {
+        fail(format!("unknown option {flag}"));
+    }
     if args.is_empty() {
-        eprintln!("usage: oabvh-peers [--res N] [--chart FILE.png] MESH…");
-        std::process::exit(2);
+        fail("no mesh given".into());
     }
     let device = embree3::Device::new().expect("embree device");
     let mut rows = Vec::new();
@@ -281,7 +296,7 @@ fn main() {
     println!("| mesh | tracer | build ms | primary Mrays/s | inside Mrays/s | diffuse Mrays/s | hits agreeing |");
     println!("|---|---|---:|---:|---:|---:|---:|");
     for path in &args {
-        let mesh = Mesh::load(path).unwrap_or_else(|e| panic!("{e}"));
+        let mesh = Mesh::load(path).unwrap_or_else(|e| fail(e.to_string()));
         let name = std::path::Path::new(path)
             .file_stem()
             .unwrap()

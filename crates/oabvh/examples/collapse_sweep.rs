@@ -3,7 +3,8 @@
 //! one thread (best of ten passes).
 //!
 //! `cargo run --release -p oabvh --example collapse_sweep -- MESH ploc obb 1,1 4,1 8,0.5`
-//! (`PLOC_RADIUS=16` to change the PLOC search radius, `PASSES=3` for fewer timed passes)
+//! (`PLOC_RADIUS=16` to change the PLOC search radius, `PASSES=3` for fewer timed passes,
+//! `BUILDS=5` to report the fastest of five builds and collapses)
 use oabvh::rays::standard_rays;
 use oabvh::*;
 use std::time::Instant;
@@ -16,11 +17,20 @@ fn main() {
     if let Ok(r) = std::env::var("PLOC_RADIUS") {
         bopts.ploc_radius = r.parse().unwrap();
     }
-    let t = Instant::now();
-    let bvh = build(&mesh, &bopts).unwrap();
+    // Fastest of BUILDS builds (default 1), and of as many collapses below.
+    let builds: usize = std::env::var("BUILDS").map_or(1, |b| b.parse().unwrap());
+    let mut fastest = f64::INFINITY;
+    let mut bvh = None;
+    for _ in 0..builds {
+        drop(bvh.take());
+        let t = Instant::now();
+        bvh = Some(build(&mesh, &bopts).unwrap());
+        fastest = fastest.min(t.elapsed().as_secs_f64());
+    }
+    let bvh = bvh.unwrap();
     println!(
-        "build {:.1} ms (PLOC radius {})",
-        t.elapsed().as_secs_f64() * 1e3,
+        "build {:.1} ms (PLOC radius {}, fastest of {builds})",
+        fastest * 1e3,
         bopts.ploc_radius
     );
     let rays = standard_rays("diffuse", &mesh, &bvh, 256).unwrap();
@@ -30,9 +40,15 @@ fn main() {
             max_leaf: v[0] as u32,
             tri_cost: v[1],
         };
-        let t = Instant::now();
-        let w = WideBvh::new(&bvh, &opts).unwrap();
-        let cms = t.elapsed().as_secs_f64() * 1e3;
+        let mut cms = f64::INFINITY;
+        let mut w = None;
+        for _ in 0..builds {
+            drop(w.take());
+            let t = Instant::now();
+            w = Some(WideBvh::new(&bvh, &opts).unwrap());
+            cms = cms.min(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let w = w.unwrap();
         let mut c = Counters::default();
         for r in &rays {
             w.intersect_with(r, &mut c);

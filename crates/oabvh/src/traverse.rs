@@ -333,3 +333,31 @@ impl Bvh {
         self.dispatch::<true>(ray, opts, counters)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pushes and pops across several spilled chunks come back last in, first out.
+    #[test]
+    fn stack_spills_and_refills_in_order() {
+        let mut s = Stack::new();
+        let mut model = Vec::new();
+        let mut rng = crate::rng::Rng::new(7);
+        for step in 0..20_000u32 {
+            // Mostly pushes at first, mostly pops later, so the depth passes several chunks.
+            let push = rng.f32() < if step < 10_000 { 0.7 } else { 0.3 };
+            if push {
+                let e = (step, step as f32 * 0.5);
+                s.push(e);
+                model.push(e);
+            } else {
+                assert_eq!(s.pop(), model.pop(), "step {step}");
+            }
+        }
+        while let Some(e) = model.pop() {
+            assert_eq!(s.pop(), Some(e));
+        }
+        assert_eq!(s.pop(), None);
+    }
+}

@@ -186,8 +186,8 @@ fn refusals() {
     assert!(e.contains("binary leaf 0 holds 992 triangles"), "{e}");
 }
 
-/// The AVX node test and the SSE baseline make the same decisions: same hits, same counts
-/// (on a CPU without AVX both runs take the baseline and the test still holds).
+/// The AVX2 node test and the SSE baseline give the same hits and shadow answers and all
+/// but the same counts (on a CPU without AVX2 both runs take the baseline).
 #[test]
 fn avx_and_baseline_traversals_agree() {
     let mesh = repo_mesh("bunny-small.obj");
@@ -207,6 +207,81 @@ fn avx_and_baseline_traversals_agree() {
         assert!(base.0.iter().filter(|h| h.is_some()).count() > rays.len() / 4);
         assert_eq!(base.0, avx.0, "{hull:?}: closest hits differ");
         assert_eq!(base.1, avx.1, "{hull:?}: shadow answers differ");
-        assert_eq!(base.2, avx.2, "{hull:?}: counts differ");
+        // The AVX2 path rounds its slab distances differently (fused multiply-adds), so a
+        // grazing ray may enter a box one path skips; the work done is all but the same.
+        let close = |a: u64, b: u64| a.abs_diff(b) as f64 <= 1e-3 * a.max(b) as f64;
+        assert_eq!(base.2.rays, avx.2.rays);
+        assert!(
+            close(base.2.node_tests, avx.2.node_tests) && close(base.2.tri_tests, avx.2.tri_tests),
+            "{hull:?}: counts differ: {:?} vs {:?}",
+            base.2,
+            avx.2
+        );
+    }
+}
+
+/// Rays from very far away (beyond the reach of the fused slab test, whose products would
+/// overflow, so they take the baseline test) still find exactly the brute-force hits, in
+/// both hulls; so do rays just inside that reach; and so do axis-parallel rays over a
+/// mesh billions of units wide, where the fused test's `o/TINY` would overflow.
+#[test]
+fn far_origins_hit_exactly() {
+    let mut meshes = vec![repo_mesh("bunny-small.obj")];
+    // A tilted, folded sheet 4·10⁹ units wide.
+    let s = 2e9f32;
+    meshes.push(
+        Mesh::new(
+            "huge sheet",
+            vec![
+                Vec3::new(-s, -s, 0.0),
+                Vec3::new(s, -s, 1e8),
+                Vec3::new(s, s, 0.0),
+                Vec3::new(-s, s, -1e8),
+                Vec3::new(0.0, 0.0, 3e8),
+            ],
+            vec![[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]],
+        )
+        .unwrap(),
+    );
+    for mesh in &meshes {
+        check_far_rays(mesh);
+    }
+}
+
+fn check_far_rays(mesh: &Mesh) {
+    let b = mesh.bounds();
+    let mut rays = Vec::new();
+    let mut rng = oabvh::rng::Rng::new(5);
+    for dist in [5e7f32, 2e8, 1e12] {
+        for _ in 0..300 {
+            // Aimed at a random point of the box from `dist` away along a random direction.
+            let target = b.min + (b.max - b.min) * Vec3::new(rng.f32(), rng.f32(), rng.f32());
+            let u = Vec3::new(rng.f32() - 0.5, rng.f32() - 0.5, rng.f32() - 0.5).normalize();
+            rays.push(oabvh::Ray::new(target + u * dist, -u));
+            // Straight down from above the target: two direction components exactly zero.
+            rays.push(oabvh::Ray::new(target + Vec3::Z * dist, Vec3::NEG_Z));
+        }
+    }
+    let truth = brute_hits(mesh, &rays);
+    let hits = truth.iter().filter(|h| h.is_some()).count();
+    assert!(hits > 50, "{}: too few hits ({hits}) to test", mesh.name);
+    for hull in [HullKind::Obb, HullKind::Aabb] {
+        let bvh = build(mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
+        let w = WideBvh::from_bvh(&bvh).unwrap();
+        for (i, (r, t)) in rays.iter().zip(&truth).enumerate() {
+            assert_eq!(
+                w.intersect(r),
+                *t,
+                "{} {hull:?}: ray {i} from {}",
+                mesh.name,
+                r.origin
+            );
+            assert_eq!(
+                w.occluded(r),
+                t.is_some(),
+                "{} {hull:?}: ray {i} shadow",
+                mesh.name
+            );
+        }
     }
 }

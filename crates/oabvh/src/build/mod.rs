@@ -63,10 +63,11 @@ pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, BuildError> {
         )));
     }
     use rayon::prelude::*;
-    let tris: Vec<[Vec3; 3]> = (0..mesh.len())
+    let mut tris: Vec<[Vec3; 3]> = crate::memory::huge_vec(mesh.len());
+    (0..mesh.len())
         .into_par_iter()
         .map(|i| mesh.triangle(i))
-        .collect();
+        .collect_into_vec(&mut tris);
     Ok(match opts.hull {
         HullKind::Aabb => run(&AabbFitter, &tris, opts, Hulls::Aabb),
         HullKind::Obb => run(

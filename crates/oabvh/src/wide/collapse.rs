@@ -6,6 +6,7 @@ use super::{
 };
 use crate::bvh::{Bvh, Hulls};
 use crate::geom::rotations::{Frame, IDENTITY};
+use crate::memory::{huge_vec, huge_vec_of};
 use glam::{DVec3, Vec3, Vec3A};
 use rayon::prelude::*;
 
@@ -18,8 +19,8 @@ const SCAN_ESTIMATE: u32 = 4;
 /// node costing 1 and a block of up to four triangles `tri_cost`.
 fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> (Vec<(u32, u32)>, Vec<bool>) {
     let n = bvh.nodes.len();
-    let mut range = vec![(0u32, 0u32); n];
-    let mut cost = vec![0f64; n];
+    let mut range = huge_vec_of(n, (0u32, 0u32));
+    let mut cost = huge_vec_of(n, 0f64);
     let mut leaf = vec![false; n];
     for i in (0..n).rev() {
         let node = bvh.nodes[i];
@@ -81,10 +82,11 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
             n.count
         ));
     }
-    let areas: Vec<f32> = (0..bvh.nodes.len())
+    let mut areas: Vec<f32> = huge_vec(bvh.nodes.len());
+    (0..bvh.nodes.len())
         .into_par_iter()
         .map(|i| bvh.hulls.surface_area(i))
-        .collect();
+        .collect_into_vec(&mut areas);
     let (ranges, leaf) = leaf_choice(bvh, &areas, opts);
     let area = |i: u32| areas[i as usize];
 
@@ -161,7 +163,7 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     let origin = bvh.bounds.center();
     let nodes = fit_nodes(bvh, origin, plans, &ranges);
     Ok(WideBvh {
-        rotated: nodes.iter().any(|n| n.cols != IDENTITY),
+        rotated: nodes.iter().any(|n| !n.is_axis_aligned()),
         nodes,
         prim_ids: prim_ids.into_flattened(),
         blocks,
@@ -276,7 +278,7 @@ fn fit_nodes(bvh: &Bvh, origin: Vec3, plans: Vec<Plan>, ranges: &[(u32, u32)]) -
             };
             let mut node = WideNode {
                 planes: [[[0.0; 4]; GROUPS]; 6],
-                cols: super::transpose(&rot),
+                cols: super::transpose(&rot).map(Vec3A::from),
                 child: [0; WIDTH],
                 len: p.len as u32,
             };

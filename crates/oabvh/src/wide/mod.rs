@@ -21,7 +21,7 @@ pub use traverse::set_avx;
 
 use crate::bvh::{Bvh, HullKind};
 use crate::geom::rotations::{Frame, IDENTITY};
-use glam::{DVec3, Vec3};
+use glam::{DVec3, Vec3, Vec3A};
 
 /// How a binary hierarchy is collapsed into a wide one.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -73,8 +73,9 @@ pub struct WideNode {
     pub planes: [[[f32; 4]; GROUPS]; 6],
     /// Columns of the world→frame rotation (the identity in axis aligned hierarchies):
     /// the traversal rotates the ray as `cols[0]·o.x + cols[1]·o.y + cols[2]·o.z`, three
-    /// vector multiply-adds; [`WideNode::rot`] gives the rows.
-    pub cols: [Vec3; 3],
+    /// vector multiply-adds; [`WideNode::rot`] gives the rows. Kept as aligned 16-byte
+    /// vectors so each is one load.
+    pub cols: [Vec3A; 3],
     /// Child references.
     pub child: [u32; WIDTH],
     /// Number of children (1 to 8); lanes beyond it are never reported as hit.
@@ -84,7 +85,12 @@ pub struct WideNode {
 impl WideNode {
     /// Rows of the world→frame rotation: the node's frame axes.
     pub fn rot(&self) -> Frame {
-        transpose(&self.cols)
+        transpose(&self.cols.map(Vec3::from))
+    }
+
+    /// Whether the node's frame is the identity (its boxes are axis aligned).
+    pub fn is_axis_aligned(&self) -> bool {
+        self.rot() == IDENTITY
     }
 
     /// Plane `p` (0–2 lower x, y, z; 3–5 upper) of child `i`.
@@ -111,8 +117,8 @@ impl WideNode {
     }
 }
 
-// Six planes × eight lanes, the rotation, eight references and the count: 264 bytes,
-// padded to 288 by the 32-byte alignment.
+// Six planes × eight lanes, the rotation (three 16-byte columns), eight references and
+// the count: 276 bytes, padded to 288 by the 32-byte alignment.
 const _: () = assert!(std::mem::size_of::<WideNode>() == 288);
 
 /// The transpose of a 3×3 matrix given as three vectors.
@@ -217,7 +223,7 @@ impl WideBvh {
             leaves,
             mean_leaf: leaf_tris as f64 / leaves.max(1) as f64,
             mean_children: children as f64 / self.nodes.len().max(1) as f64,
-            rotated_nodes: self.nodes.iter().filter(|n| n.cols != IDENTITY).count(),
+            rotated_nodes: self.nodes.iter().filter(|n| !n.is_axis_aligned()).count(),
             bytes: self.nodes.len() * std::mem::size_of::<WideNode>()
                 + self.blocks.len() * (std::mem::size_of::<TriBlock>() + 4 * LANES),
         }

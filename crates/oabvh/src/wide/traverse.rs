@@ -1,13 +1,15 @@
 //! Closest-hit and any-hit traversal of a [`WideBvh`]: the ray is rotated into each node's
-//! frame once, its eight child boxes are slab-tested together (one AVX2 register where the
-//! CPU has AVX2, else two SSE groups of four), hit children are visited nearest first,
-//! anything farther than the best hit is skipped, and leaves are tested four triangles at
-//! a time ([`TriBlock::intersect`](super::TriBlock::intersect)).
+//! frame once, its eight child boxes are slab-tested together (one AVX2 register, with
+//! fused multiply-adds, where the CPU has AVX2 and FMA, else two SSE groups of four), hit
+//! children are visited nearest first, anything farther than the best hit is skipped, and
+//! leaves are tested four triangles at a time
+//! ([`TriBlock::intersect`](super::TriBlock::intersect)).
 //!
 //! Conservative like the binary tests: every slab is widened by the ray's padding
 //! ([`PreparedRay::padded_for`]), 32ε of the distance to the scene, which covers the
 //! rounding of the scene-centred origin, of the rotation and of the slab distances
-//! themselves (a few ε of that distance), so a ray grazing an edge is never lost.
+//! themselves (a few ε of that distance, either way they are computed), so a ray grazing
+//! an edge is never lost.
 
 use super::blocks::lanes_of;
 use super::lanes::F4;
@@ -21,11 +23,17 @@ use glam::Vec3A;
 /// correctly ordered slab distances, which keeps the test conservative.
 const TINY: f32 = 1e-30;
 
-/// 1/d with components smaller than [`TINY`] replaced by it, all lanes at once.
+/// d with components smaller than [`TINY`] replaced by it, all lanes at once.
+#[inline(always)]
+fn safe_dir(d: Vec3A) -> Vec3A {
+    let tiny = d.abs().cmplt(Vec3A::splat(TINY));
+    Vec3A::select(tiny, Vec3A::splat(TINY), d)
+}
+
+/// 1/[`safe_dir`].
 #[inline(always)]
 fn safe_inv(d: Vec3A) -> Vec3A {
-    let tiny = d.abs().cmplt(Vec3A::splat(TINY));
-    Vec3A::ONE / Vec3A::select(tiny, Vec3A::splat(TINY), d)
+    Vec3A::ONE / safe_dir(d)
 }
 
 /// The ray in scene-centred coordinates, as every node's test needs it.
@@ -40,14 +48,18 @@ struct Local {
     /// Slab padding.
     pad: f32,
     tmin: f32,
+    /// `(o + pad)·inv` and `(o − pad)·inv`, for the fused slab test of axis aligned nodes.
+    c_lo: Vec3A,
+    c_hi: Vec3A,
 }
 
-/// The ray's origin and 1/direction in node `n`'s frame. The rotation sums
-/// `c₀·x + c₁·y + c₂·z` in the order of a row's dot product, so it rounds the same.
+/// The ray's origin and 1/direction in node `n`'s frame (the baseline's; the AVX2 path
+/// rotates with fused multiply-adds). The rotation sums `c₀·x + c₁·y + c₂·z` in the order
+/// of a row's dot product, so it rounds the same.
 #[inline(always)]
 fn in_frame<const ROTATE: bool>(n: &WideNode, l: &Local) -> (Vec3A, Vec3A) {
     if ROTATE {
-        let [c0, c1, c2] = n.cols.map(Vec3A::from);
+        let [c0, c1, c2] = n.cols;
         let o = c0 * l.o_splat[0] + c1 * l.o_splat[1] + c2 * l.o_splat[2];
         let d = c0 * l.d_splat[0] + c1 * l.d_splat[1] + c2 * l.d_splat[2];
         (o, safe_inv(d))
@@ -93,17 +105,40 @@ fn test_node<const ROTATE: bool, const AVX: bool>(
     (mask & ((1u32 << n.len) - 1), dist)
 }
 
-/// [`test_node`] on one 256-bit register of eight lanes.
+/// [`test_node`] on one 256-bit register of eight lanes, with fused multiply-adds: the
+/// ray is rotated as `c₀·x + c₁·y + c₂·z` with two of them, and each slab distance is
+/// one, `p·(1/d) − (o ± pad)·(1/d)`. That rounds differently from the baseline's
+/// `(p − (o ± pad))·(1/d)` — by ε|o ± pad| more in plane terms, well inside the padding —
+/// so the two may differ on which boxes a grazing ray enters, never on the hits. Only for
+/// rays whose `(|o|₁ + pad)/`[`TINY`] is finite (see [`FMA_REACH`]).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn test_node_avx<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32, [f32; WIDTH]) {
     use std::arch::x86_64::*;
     const _: () = assert!(WIDTH == 8 && GROUPS == 2);
-    let (o, inv) = in_frame::<ROTATE>(n, l);
+    let (inv, c_lo, c_hi) = if ROTATE {
+        // SAFETY: only reached from `traverse_avx`, which runs where the CPU has AVX2 and
+        // FMA; the operands are registers.
+        let (o, d) = unsafe {
+            let [c0, c1, c2]: [__m128; 3] = n.cols.map(Into::into);
+            let [ox, oy, oz]: [__m128; 3] = l.o_splat.map(Into::into);
+            let [dx, dy, dz]: [__m128; 3] = l.d_splat.map(Into::into);
+            let o = _mm_fmadd_ps(c2, oz, _mm_fmadd_ps(c1, oy, _mm_mul_ps(c0, ox)));
+            let d = _mm_fmadd_ps(c2, dz, _mm_fmadd_ps(c1, dy, _mm_mul_ps(c0, dx)));
+            (Vec3A::from(o), Vec3A::from(d))
+        };
+        // (o ± pad)/d by divisions of their own, which run alongside 1/d rather than
+        // after it: the visit's dependency chain stays as short as the baseline's.
+        let d = safe_dir(d);
+        let pad = Vec3A::splat(l.pad);
+        (Vec3A::ONE / d, (o + pad) / d, (o - pad) / d)
+    } else {
+        (l.inv, l.c_lo, l.c_hi)
+    };
     let mut dist = [0f32; WIDTH];
-    // SAFETY: only reached from `traverse_avx`, which runs where the CPU has AVX2; each
-    // plane row is eight contiguous f32 (two groups of four) at a 32-byte boundary of
-    // the 32-byte aligned node, and the store writes the eight floats of `dist`.
+    // SAFETY: as above; each plane row is eight contiguous f32 (two groups of four) at a
+    // 32-byte boundary of the 32-byte aligned node, and the store writes the eight floats
+    // of `dist`.
     let mask = unsafe {
         let mut near = _mm256_set1_ps(l.tmin);
         let mut far = _mm256_set1_ps(tmax);
@@ -111,8 +146,8 @@ fn test_node_avx<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32
             let inv_a = _mm256_set1_ps(inv[a]);
             let lo = _mm256_load_ps(n.planes[a].as_ptr().cast::<f32>());
             let hi = _mm256_load_ps(n.planes[a + 3].as_ptr().cast::<f32>());
-            let t0 = _mm256_mul_ps(_mm256_sub_ps(lo, _mm256_set1_ps(o[a] + l.pad)), inv_a);
-            let t1 = _mm256_mul_ps(_mm256_sub_ps(hi, _mm256_set1_ps(o[a] - l.pad)), inv_a);
+            let t0 = _mm256_fmsub_ps(lo, inv_a, _mm256_set1_ps(c_lo[a]));
+            let t1 = _mm256_fmsub_ps(hi, inv_a, _mm256_set1_ps(c_hi[a]));
             near = _mm256_max_ps(near, _mm256_min_ps(t0, t1));
             far = _mm256_min_ps(far, _mm256_max_ps(t0, t1));
         }
@@ -122,23 +157,35 @@ fn test_node_avx<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32
     (mask & ((1u32 << n.len) - 1), dist)
 }
 
+/// Rays whose origin lies farther than this (|o − c|₁ plus the padding, c the
+/// hierarchy's origin) take the baseline test: `(o ± pad)/`[`TINY`] must stay finite for
+/// the fused one.
+const FMA_REACH: f32 = 1e8;
+
 #[inline(always)]
 fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
     w: &WideBvh,
     ray: &Ray,
-    c: &mut Counters,
+    out: &mut Counters,
 ) -> Option<Hit> {
-    c.rays += 1;
+    // Counted locally, so the counts stay in registers, and added to `out` at the end.
+    let mut c = Counters {
+        rays: 1,
+        ..Counters::default()
+    };
     let r = PreparedRay::new(ray).padded_for(&w.bounds);
     let o = Vec3A::from(ray.origin - w.origin);
     let d = Vec3A::from(ray.dir);
+    let inv = safe_inv(d);
     let l = Local {
         o,
-        inv: safe_inv(d),
+        inv,
         o_splat: [o.x, o.y, o.z].map(Vec3A::splat),
         d_splat: [d.x, d.y, d.z].map(Vec3A::splat),
         pad: r.pad,
         tmin: ray.tmin,
+        c_lo: (o + Vec3A::splat(r.pad)) * inv,
+        c_hi: (o - Vec3A::splat(r.pad)) * inv,
     };
     let mut best = Closest::new(ray);
     let mut stack = Stack::new();
@@ -212,27 +259,31 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
                 hit &= hit - 1;
                 let prim = w.prim_ids[b * LANES + lane];
                 if ANY {
+                    out.add(&c);
                     return Some(Hit { prim, t: ts[lane] });
                 }
-                best.offer(prim, ts[lane], c);
+                best.offer(prim, ts[lane], &c);
             }
         }
     }
-    best.finish(c)
+    let hit = best.finish(&mut c);
+    out.add(&c);
+    hit
 }
 
 /// Whether the traversal may use AVX2 where the CPU has it (see [`set_avx`]).
 static AVX_ALLOWED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
 
-/// Lets the wide traversal use AVX2 where the CPU has it (the default) or keeps it to the
-/// SSE baseline, for tests and comparisons: both return the same hits and counts.
+/// Lets the wide traversal use AVX2 and FMA where the CPU has them (the default) or keeps
+/// it to the SSE baseline, for tests and comparisons: both return the same hits; the
+/// counts differ only where a grazing ray enters a box one path's rounding skips.
 pub fn set_avx(allowed: bool) {
     AVX_ALLOWED.store(allowed, std::sync::atomic::Ordering::Relaxed);
 }
 
-/// The traversal compiled for AVX2 (the node test on eight lanes at once).
+/// The traversal compiled for AVX2 and FMA (the node test on eight lanes at once).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn traverse_avx<const ROTATE: bool, const ANY: bool>(
     w: &WideBvh,
     ray: &Ray,
@@ -246,8 +297,10 @@ impl WideBvh {
         #[cfg(target_arch = "x86_64")]
         if AVX_ALLOWED.load(std::sync::atomic::Ordering::Relaxed)
             && std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("fma")
+            && (ray.origin - self.origin).abs().element_sum() < FMA_REACH
         {
-            // SAFETY: the CPU was just checked to have AVX2.
+            // SAFETY: the CPU was just checked to have AVX2 and FMA.
             return unsafe {
                 if self.rotated {
                     traverse_avx::<true, ANY>(self, ray, c)
