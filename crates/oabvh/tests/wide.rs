@@ -184,6 +184,26 @@ fn refusals() {
     big_leaf.validate(&mesh).unwrap();
     let e = WideBvh::from_bvh(&big_leaf).unwrap_err();
     assert!(e.contains("binary leaf 0 holds 992 triangles"), "{e}");
+    // A valid binary hierarchy whose leaves hold their triangles out of leaf order: the
+    // collapse, which relies on that order, refuses it instead of fitting wrong boxes.
+    let pair = Mesh::new(
+        "two triangles",
+        vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(5.0, 5.0, 1.0)],
+        vec![[0, 1, 2], [1, 3, 2]],
+    )
+    .unwrap();
+    for hull in [HullKind::Aabb, HullKind::Obb] {
+        let mut b = build(&pair, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
+        assert_eq!(b.nodes.len(), 3);
+        b.nodes.swap(1, 2);
+        match &mut b.hulls {
+            oabvh::Hulls::Aabb(h) => h.swap(1, 2),
+            oabvh::Hulls::Obb(h) => h.swap(1, 2),
+        }
+        b.validate(&pair).unwrap();
+        let e = WideBvh::from_bvh(&b).unwrap_err();
+        assert!(e.contains("not stored in one run"), "{hull:?}: {e}");
+    }
 }
 
 /// The AVX2 node test and the SSE baseline give the same hits and shadow answers and all

@@ -16,8 +16,14 @@ const SCAN_ESTIMATE: u32 = 4;
 
 /// Per binary node, in one bottom-up pass: its range of stored triangles (subtrees are
 /// contiguous in leaf order) and whether it becomes one leaf, by the SAH with a binary
-/// node costing 1 and a block of up to four triangles `tri_cost`.
-fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> (Vec<(u32, u32)>, Vec<bool>) {
+/// node costing 1 and a block of up to four triangles `tri_cost`. Refuses a hierarchy
+/// laid out otherwise (a child before its parent, or a subtree's triangles not one run),
+/// which the pass and the collapse rely on.
+fn leaf_choice(
+    bvh: &Bvh,
+    areas: &[f32],
+    opts: &WideOptions,
+) -> Result<(Vec<(u32, u32)>, Vec<bool>), String> {
     let n = bvh.nodes.len();
     let mut range = huge_vec_of(n, (0u32, 0u32));
     let mut cost = huge_vec_of(n, 0f64);
@@ -27,8 +33,13 @@ fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> (Vec<(u32, u32)>
         let (f, g) = (node.first as usize, node.first as usize + 1);
         range[i] = if node.is_leaf() {
             (node.first, node.first + node.count)
-        } else {
+        } else if f > i && range[f].1 == range[g].0 {
             (range[f].0, range[g].1)
+        } else {
+            return Err(format!(
+                "wide hierarchy: binary node {i}'s children come before it or its \
+                 triangles are not stored in one run (the layout `oabvh::build` makes)"
+            ));
         };
         let sa = areas[i] as f64;
         let count = range[i].1 - range[i].0;
@@ -46,7 +57,10 @@ fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> (Vec<(u32, u32)>
             cost[i] = keep;
         }
     }
-    (range, leaf)
+    if range.first() != Some(&(0, bvh.triangles.len() as u32)) {
+        return Err("wide hierarchy: the root does not hold every stored triangle".into());
+    }
+    Ok((range, leaf))
 }
 
 /// What a wide node is made of, before fitting: its binary node and its children's.
@@ -87,7 +101,7 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         .into_par_iter()
         .map(|i| bvh.hulls.surface_area(i))
         .collect_into_vec(&mut areas);
-    let (ranges, leaf) = leaf_choice(bvh, &areas, opts);
+    let (ranges, leaf) = leaf_choice(bvh, &areas, opts)?;
     let area = |i: u32| areas[i as usize];
 
     // Topology, root first; a root that is a leaf becomes a node with one leaf child.
