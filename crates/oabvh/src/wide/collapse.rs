@@ -14,16 +14,15 @@ use rayon::prelude::*;
 /// it by its children's hulls.
 const SCAN_ESTIMATE: u32 = 4;
 
+/// Per binary node: its range of stored triangles, and whether it becomes one leaf.
+type LeafChoice = (Vec<(u32, u32)>, Vec<bool>);
+
 /// Per binary node, in one bottom-up pass: its range of stored triangles (subtrees are
 /// contiguous in leaf order) and whether it becomes one leaf, by the SAH with a binary
 /// node costing 1 and a block of up to four triangles `tri_cost`. Refuses a hierarchy
 /// laid out otherwise (a child before its parent, or a subtree's triangles not one run),
 /// which the pass and the collapse rely on.
-fn leaf_choice(
-    bvh: &Bvh,
-    areas: &[f32],
-    opts: &WideOptions,
-) -> Result<(Vec<(u32, u32)>, Vec<bool>), String> {
+fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> Result<LeafChoice, String> {
     let n = bvh.nodes.len();
     let mut range = huge_vec_of(n, (0u32, 0u32));
     let mut cost = huge_vec_of(n, 0f64);
