@@ -42,7 +42,7 @@ pub(crate) fn sorted_order(points: &[Vec3]) -> Vec<u32> {
             .enumerate()
             .map(|(i, &p)| (code(p, &bounds) >> 21) << 22 | i as u64)
             .collect();
-        keys.par_sort_unstable();
+        radix_sort_codes(&mut keys);
         return keys
             .into_iter()
             .map(|k| (k & ((1 << 22) - 1)) as u32)
@@ -55,6 +55,45 @@ pub(crate) fn sorted_order(points: &[Vec3]) -> Vec<u32> {
         .collect();
     keyed.par_sort_unstable();
     keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Bits per radix pass: four passes cover the 42 code bits, and a pass's 2,048 counters
+/// stay in the L1 cache.
+const RADIX_BITS: u32 = 11;
+
+/// Sorts keys `code << 22 | index` whose indices arrive in increasing order: a stable
+/// least-significant-digit radix sort of the 42 code bits alone leaves equal codes in
+/// index order, so the result equals a full sort of the keys. On dragon's 871,414 keys
+/// the whole Morton step takes ~30 ms instead of ~40 with rayon's parallel sort on two
+/// threads.
+fn radix_sort_codes(keys: &mut Vec<u64>) {
+    const PASSES: usize = 42usize.div_ceil(RADIX_BITS as usize);
+    const BUCKETS: usize = 1 << RADIX_BITS;
+    let digit =
+        |k: u64, pass: usize| ((k >> (22 + RADIX_BITS as usize * pass)) as usize) & (BUCKETS - 1);
+    // All passes' histograms in one read.
+    let mut counts = vec![[0usize; BUCKETS]; PASSES];
+    for &k in keys.iter() {
+        for (pass, c) in counts.iter_mut().enumerate() {
+            c[digit(k, pass)] += 1;
+        }
+    }
+    let mut other = vec![0u64; keys.len()];
+    for (pass, c) in counts.iter_mut().enumerate() {
+        if c.contains(&keys.len()) {
+            continue; // every key has the same digit: the pass would not move anything
+        }
+        let mut at = 0;
+        for n in c.iter_mut() {
+            (*n, at) = (at, at + *n);
+        }
+        for &k in keys.iter() {
+            let d = digit(k, pass);
+            other[c[d]] = k;
+            c[d] += 1;
+        }
+        std::mem::swap(keys, &mut other);
+    }
 }
 
 #[cfg(test)]
@@ -87,5 +126,26 @@ mod tests {
         assert!(order
             .windows(2)
             .all(|w| code(pts[w[0] as usize], &b) >> 21 <= code(pts[w[1] as usize], &b) >> 21));
+    }
+
+    /// The radix sort equals a comparison sort of the packed keys, ties (equal codes,
+    /// frequent here) included, and for codes that differ only in high or only in low
+    /// digits.
+    #[test]
+    fn radix_sort_equals_full_sort() {
+        let mut rng = crate::rng::Rng::new(11);
+        for bits in [3u32, 12, 30, 42] {
+            let mut keys: Vec<u64> = (0..50_000u64)
+                .map(|i| {
+                    let c = (rng.f32() as f64 * (1u64 << bits) as f64) as u64;
+                    let c = if bits == 3 { c << 39 } else { c };
+                    c << 22 | i
+                })
+                .collect();
+            let mut want = keys.clone();
+            want.sort_unstable();
+            radix_sort_codes(&mut keys);
+            assert_eq!(keys, want, "{bits} code bits");
+        }
     }
 }
