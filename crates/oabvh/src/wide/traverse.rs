@@ -107,7 +107,9 @@ fn test_node<const ROTATE: bool, const AVX: bool>(
 
 /// [`test_node`] on one 256-bit register of eight lanes, with fused multiply-adds: the
 /// ray is rotated as `c₀·x + c₁·y + c₂·z` with two of them, and each slab distance is
-/// one, `p·(1/d) − (o ± pad)·(1/d)`. That rounds differently from the baseline's
+/// one, `p·(1/d) − (o ± pad)·(1/d)` (the second term once per ray for axis aligned
+/// hierarchies, as `(o ± pad)/d` per node for rotated ones). That rounds differently from
+/// the baseline's
 /// `(p − (o ± pad))·(1/d)` — by ε|o ± pad| more in plane terms, well inside the padding —
 /// so the two may differ on which boxes a grazing ray enters, never on the hits. Only for
 /// rays whose `(|o|₁ + pad)/`[`TINY`] is finite (see [`FMA_REACH`]).
@@ -165,7 +167,7 @@ const FMA_REACH: f32 = 1e8;
 #[inline(always)]
 fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
     w: &WideBvh,
-    ray: &Ray,
+    r: &PreparedRay,
     out: &mut Counters,
 ) -> Option<Hit> {
     // Counted locally, so the counts stay in registers, and added to `out` at the end.
@@ -173,7 +175,7 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
         rays: 1,
         ..Counters::default()
     };
-    let r = PreparedRay::new(ray).padded_for(&w.bounds);
+    let ray = &r.ray;
     let o = Vec3A::from(ray.origin - w.origin);
     let d = Vec3A::from(ray.dir);
     let inv = safe_inv(d);
@@ -253,7 +255,7 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
             let b = (first + k) as usize;
             // Lanes beyond the leaf are empty (NaN) and never hit; only the count needs them.
             c.tri_tests += lanes_of(k, count).count_ones() as u64;
-            let (mut hit, ts) = w.blocks[b].intersect(&r, best.limit());
+            let (mut hit, ts) = w.blocks[b].intersect(r, best.limit());
             while hit != 0 {
                 let lane = hit.trailing_zeros() as usize;
                 hit &= hit - 1;
@@ -286,33 +288,34 @@ pub fn set_avx(allowed: bool) {
 #[target_feature(enable = "avx2,fma")]
 fn traverse_avx<const ROTATE: bool, const ANY: bool>(
     w: &WideBvh,
-    ray: &Ray,
+    r: &PreparedRay,
     c: &mut Counters,
 ) -> Option<Hit> {
-    traverse::<ROTATE, ANY, true>(w, ray, c)
+    traverse::<ROTATE, ANY, true>(w, r, c)
 }
 
 impl WideBvh {
     fn dispatch<const ANY: bool>(&self, ray: &Ray, c: &mut Counters) -> Option<Hit> {
+        let r = PreparedRay::new(ray).padded_for(&self.bounds);
         #[cfg(target_arch = "x86_64")]
         if AVX_ALLOWED.load(std::sync::atomic::Ordering::Relaxed)
             && std::is_x86_feature_detected!("avx2")
             && std::is_x86_feature_detected!("fma")
-            && (ray.origin - self.origin).abs().element_sum() < FMA_REACH
+            && (ray.origin - self.origin).abs().element_sum() + r.pad < FMA_REACH
         {
             // SAFETY: the CPU was just checked to have AVX2 and FMA.
             return unsafe {
                 if self.rotated {
-                    traverse_avx::<true, ANY>(self, ray, c)
+                    traverse_avx::<true, ANY>(self, &r, c)
                 } else {
-                    traverse_avx::<false, ANY>(self, ray, c)
+                    traverse_avx::<false, ANY>(self, &r, c)
                 }
             };
         }
         if self.rotated {
-            traverse::<true, ANY, false>(self, ray, c)
+            traverse::<true, ANY, false>(self, &r, c)
         } else {
-            traverse::<false, ANY, false>(self, ray, c)
+            traverse::<false, ANY, false>(self, &r, c)
         }
     }
 
