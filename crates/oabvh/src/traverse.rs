@@ -338,14 +338,15 @@ impl Bvh {
 mod tests {
     use super::*;
 
-    /// Pushes and pops across several spilled chunks come back last in, first out.
+    /// Pushes and pops, thousands deep (far past the 64 inline entries, into the heap
+    /// spill and back), come back last in, first out.
     #[test]
     fn stack_spills_and_refills_in_order() {
         let mut s = Stack::new();
         let mut model = Vec::new();
         let mut rng = crate::rng::Rng::new(7);
         for step in 0..20_000u32 {
-            // Mostly pushes at first, mostly pops later, so the depth passes several chunks.
+            // Mostly pushes at first, mostly pops later: the depth climbs to thousands.
             let push = rng.f32() < if step < 10_000 { 0.7 } else { 0.3 };
             if push {
                 let e = (step, step as f32 * 0.5);

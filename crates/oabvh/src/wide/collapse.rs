@@ -32,12 +32,13 @@ fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> Result<LeafChoic
         let (f, g) = (node.first as usize, node.first as usize + 1);
         range[i] = if node.is_leaf() {
             (node.first, node.first + node.count)
-        } else if f > i && range[f].1 == range[g].0 {
+        } else if f > i && g < n && range[f].1 == range[g].0 {
             (range[f].0, range[g].1)
         } else {
             return Err(format!(
-                "wide hierarchy: binary node {i}'s children come before it or its \
-                 triangles are not stored in one run (the layout `oabvh::build` makes)"
+                "wide hierarchy: binary node {i}'s children are out of range or come before \
+                 it, or its triangles are not stored in one run (the layout `oabvh::build` \
+                 makes)"
             ));
         };
         let sa = areas[i] as f64;
