@@ -305,3 +305,108 @@ fn check_far_rays(mesh: &Mesh) {
         }
     }
 }
+
+/// A hand-made chain of wide nodes, each with seven one-triangle leaves and the next node,
+/// whose triangles lie nearer the ray the deeper they are: the traversal takes the inner
+/// child first every time and pushes seven leaves per level, more than its fixed stack
+/// holds, so it must finish with the unbounded one — with brute force's hit, the
+/// occlusion answer, and every node's tests counted once.
+#[test]
+fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
+    use oabvh::glam::Vec3A;
+    use oabvh::wide::{TriBlock, WideNode};
+    const DEPTH: u32 = 30;
+    let tri_at = |z: f32| {
+        [
+            Vec3::new(-1.0, -1.0, z),
+            Vec3::new(3.0, -1.0, z),
+            Vec3::new(-1.0, 3.0, z),
+        ]
+    };
+    // Level `l`, lane `j`: the plane z = 1000 − (8l + j); the deepest node has eight leaves.
+    let mut tris = Vec::new();
+    for l in 0..DEPTH {
+        let leaves = if l + 1 == DEPTH { 8 } else { 7 };
+        for j in 0..leaves {
+            tris.push(tri_at(1000.0 - (8 * l + j) as f32));
+        }
+    }
+    let positions: Vec<Vec3> = tris.iter().flatten().copied().collect();
+    let faces = (0..tris.len() as u32)
+        .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+        .collect();
+    let mesh = Mesh::new("fixed stack chain", positions, faces).unwrap();
+    let bounds = mesh.bounds();
+    let origin = bounds.center();
+    let mut nodes = Vec::new();
+    let mut blocks = Vec::new();
+    let mut prim_ids = Vec::new();
+    let mut prim = 0u32;
+    for l in 0..DEPTH {
+        let mut n = WideNode {
+            planes: [[[0.0; 4]; 2]; 6],
+            cols: [Vec3A::X, Vec3A::Y, Vec3A::Z],
+            child: [0; 8],
+            len: 8,
+        };
+        let leaves = if l + 1 == DEPTH { 8 } else { 7 };
+        for j in 0..8 {
+            // A box half a unit around its triangle or, for the inner child, everything
+            // below it (all coordinates are small integers, so exact in f32).
+            let (lo, hi) = if j < leaves {
+                let z = 1000.0 - (8 * l + j) as f32;
+                (Vec3::new(-1.0, -1.0, z), Vec3::new(3.0, 3.0, z))
+            } else {
+                let deepest = 1000.0 - (8 * DEPTH - 1) as f32;
+                let top = 1000.0 - (8 * (l + 1)) as f32;
+                (Vec3::new(-1.0, -1.0, deepest), Vec3::new(3.0, 3.0, top))
+            };
+            let (lo, hi) = (
+                lo - origin - Vec3::splat(0.5),
+                hi - origin + Vec3::splat(0.5),
+            );
+            for a in 0..3 {
+                n.set_plane(a, j as usize, lo[a]);
+                n.set_plane(3 + a, j as usize, hi[a]);
+            }
+            n.child[j as usize] = if j < leaves {
+                let mut b = TriBlock::EMPTY;
+                b.set(0, &mesh.triangle(prim as usize));
+                blocks.push(b);
+                prim_ids.extend([prim, u32::MAX, u32::MAX, u32::MAX]);
+                prim += 1;
+                // A leaf of one triangle (SPEC: LEAF | (count − 1) << 27 | first block).
+                1 << 31 | (blocks.len() as u32 - 1)
+            } else {
+                l + 1
+            };
+        }
+        nodes.push(n);
+    }
+    let w = WideBvh {
+        nodes,
+        prim_ids,
+        blocks,
+        bounds,
+        origin,
+        rotated: false,
+        hull: HullKind::Aabb,
+    };
+    w.validate().unwrap();
+    let ray = oabvh::Ray::new(Vec3::new(0.0, 0.0, 0.0), Vec3::Z);
+    let truth = brute_hits(&mesh, &[ray])[0].expect("the ray crosses every plane");
+    assert_eq!(truth.prim, prim - 1, "the deepest triangle is the nearest");
+    for avx in [true, false] {
+        oabvh::wide::set_avx(avx);
+        let mut c = Counters::default();
+        assert_eq!(w.intersect_with(&ray, &mut c), Some(truth), "avx {avx}");
+        assert!(w.occluded(&ray));
+        assert_eq!(c.rays, 1);
+        assert_eq!(
+            c.node_tests,
+            8 * DEPTH as u64,
+            "avx {avx}: counted once per node"
+        );
+    }
+    oabvh::wide::set_avx(true);
+}

@@ -61,14 +61,14 @@ pub struct PreparedRay {
     pub(crate) origin_lo: Vec3,
     /// Origin shifted by −pad (for the upper slab planes).
     pub(crate) origin_hi: Vec3,
-    /// Watertight test: the shear as three rows, `x' = sx·p`, `y' = sy·p`, `z' = sz·p`
-    /// (each row holds one or two nonzero entries, so every product but one or two is an
-    /// exact zero and the sums round exactly as the textbook permute-then-shear form).
-    pub(crate) sx: Vec3,
-    /// Second row of the shear.
-    pub(crate) sy: Vec3,
-    /// Third row: 1/d\[kz\] on the dominant axis.
-    pub(crate) sz: Vec3,
+    /// Watertight test: the axes permuted so that `kz` is the direction's dominant one
+    /// (`[kx, ky, kz]`, kx and ky swapped where d\[kz\] < 0 to keep the winding).
+    pub(crate) k: [usize; 3],
+    /// The origin's coordinates on those axes, `o[kx], o[ky], o[kz]`.
+    pub(crate) ok: [f32; 3],
+    /// The shear: `x' = p[kx] − s.x·p[kz]`, `y' = p[ky] − s.y·p[kz]`, `z' = s.z·p[kz]`
+    /// for p relative to the origin.
+    pub(crate) shear: Vec3,
 }
 
 impl PreparedRay {
@@ -93,22 +93,15 @@ impl PreparedRay {
         if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        let shear = Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]);
-        let row = |k: usize, v: f32, z: f32| {
-            let mut r = Vec3::ZERO;
-            r[k] = v;
-            r[kz] = z;
-            r
-        };
         Self {
             ray: *ray,
             pad: 0.0,
             origin_lo: ray.origin,
             origin_hi: ray.origin,
             inv_dir: Vec3::ONE / d,
-            sx: row(kx, 1.0, -shear.x),
-            sy: row(ky, 1.0, -shear.y),
-            sz: row(kz, 0.0, shear.z),
+            k: [kx, ky, kz],
+            ok: [ray.origin[kx], ray.origin[ky], ray.origin[kz]],
+            shear: Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]),
         }
     }
 

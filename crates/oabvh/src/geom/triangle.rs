@@ -19,15 +19,17 @@ pub fn is_degenerate(t: &[Vec3; 3]) -> bool {
 /// `PreparedTriangles`) gives zero edge functions and never hits.
 #[inline]
 pub fn intersect_triangle(ray: &PreparedRay, v: &[Vec3; 3], tmax: f32) -> Option<f32> {
-    let o = ray.ray.origin;
-    let a = v[0] - o;
-    let b = v[1] - o;
-    let c = v[2] - o;
-    // Each row has at most two nonzero entries: x' = p[kx] − s.x·p[kz], bit for bit.
-    let shear = |r: Vec3, p: Vec3| p.x * r.x + p.y * r.y + p.z * r.z;
-    let (ax, ay) = (shear(ray.sx, a), shear(ray.sy, a));
-    let (bx, by) = (shear(ray.sx, b), shear(ray.sy, b));
-    let (cx, cy) = (shear(ray.sx, c), shear(ray.sy, c));
+    let [kx, ky, kz] = ray.k;
+    let s = ray.shear;
+    // Corner minus origin on the permuted axes, then sheared: x' = p[kx] − s.x·p[kz].
+    let sheared = |p: &Vec3| {
+        let p = p.as_ref();
+        let (x, y, z) = (p[kx] - ray.ok[0], p[ky] - ray.ok[1], p[kz] - ray.ok[2]);
+        (x - s.x * z, y - s.y * z, s.z * z)
+    };
+    let (ax, ay, az) = sheared(&v[0]);
+    let (bx, by, bz) = sheared(&v[1]);
+    let (cx, cy, cz) = sheared(&v[2]);
     let mut u = cx * by - cy * bx;
     let mut vv = ax * cy - ay * cx;
     let mut w = bx * ay - by * ax;
@@ -46,7 +48,6 @@ pub fn intersect_triangle(ray: &PreparedRay, v: &[Vec3; 3], tmax: f32) -> Option
     if det == 0.0 {
         return None;
     }
-    let (az, bz, cz) = (shear(ray.sz, a), shear(ray.sz, b), shear(ray.sz, c));
     let t = (u * az + vv * bz + w * cz) / det;
     if t > ray.ray.tmin && t < tmax {
         Some(t)

@@ -54,25 +54,19 @@ impl TriBlock {
     #[inline(always)]
     pub fn intersect(&self, r: &PreparedRay, tmax: f32) -> (u32, [f32; LANES]) {
         let b = self;
-        let o = r.ray.origin;
-        // Corner minus origin, as `v − o` in the scalar test.
-        let rel = |c: usize| {
-            [
-                F4::load(&b.v[c][0]).sub(F4::splat(o.x)),
-                F4::load(&b.v[c][1]).sub(F4::splat(o.y)),
-                F4::load(&b.v[c][2]).sub(F4::splat(o.z)),
-            ]
+        let [kx, ky, kz] = r.k;
+        let [sx, sy, sz] = r.shear.to_array().map(F4::splat);
+        let [ox, oy, oz] = r.ok.map(F4::splat);
+        // Corner minus origin on the permuted axes, sheared, as in the scalar test.
+        let sheared = |c: usize| {
+            let x = F4::load(&b.v[c][kx]).sub(ox);
+            let y = F4::load(&b.v[c][ky]).sub(oy);
+            let z = F4::load(&b.v[c][kz]).sub(oz);
+            (x.sub(sx.mul(z)), y.sub(sy.mul(z)), sz.mul(z))
         };
-        // p.x·r.x + p.y·r.y + p.z·r.z, left to right like the scalar shear.
-        let shear = |row: Vec3, p: &[F4; 3]| {
-            p[0].mul(F4::splat(row.x))
-                .add(p[1].mul(F4::splat(row.y)))
-                .add(p[2].mul(F4::splat(row.z)))
-        };
-        let (a, bb, c) = (rel(0), rel(1), rel(2));
-        let (ax, ay) = (shear(r.sx, &a), shear(r.sy, &a));
-        let (bx, by) = (shear(r.sx, &bb), shear(r.sy, &bb));
-        let (cx, cy) = (shear(r.sx, &c), shear(r.sy, &c));
+        let (ax, ay, az) = sheared(0);
+        let (bx, by, bz) = sheared(1);
+        let (cx, cy, cz) = sheared(2);
         let u = cx.mul(by).sub(cy.mul(bx));
         let v = ax.mul(cy).sub(ay.mul(cx));
         let w = bx.mul(ay).sub(by.mul(ax));
@@ -82,7 +76,6 @@ impl TriBlock {
         let neg = u.lt_mask(zero) | v.lt_mask(zero) | w.lt_mask(zero);
         let pos = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
         let det = u.add(v).add(w);
-        let (az, bz, cz) = (shear(r.sz, &a), shear(r.sz, &bb), shear(r.sz, &c));
         let t = u.mul(az).add(v.mul(bz)).add(w.mul(cz)).div(det);
         let in_range = F4::splat(r.ray.tmin).lt_mask(t) & t.lt_mask(F4::splat(tmax));
         let mut hit = !on_edge & !(neg & pos) & !det.eq_mask(zero) & in_range;

@@ -17,6 +17,7 @@ use super::{decode, WideBvh, WideNode, GROUPS, LANES, LEAF, WIDTH};
 use crate::geom::{Hit, PreparedRay, Ray};
 use crate::traverse::{Closest, Counters, Stack};
 use glam::Vec3A;
+use std::mem::MaybeUninit;
 
 /// Direction components smaller than this are replaced by it, so that 1/d is finite and
 /// the slab distances are never 0·∞ = NaN; a nearly parallel ray then gets huge but
@@ -108,9 +109,8 @@ fn test_node<const ROTATE: bool, const AVX: bool>(
 /// [`test_node`] on one 256-bit register of eight lanes, with fused multiply-adds: the
 /// ray is rotated as `c₀·x + c₁·y + c₂·z` with two of them, and each slab distance is
 /// one, `p·(1/d) − (o ± pad)·(1/d)` (the second term once per ray for axis aligned
-/// hierarchies, as `(o ± pad)/d` per node for rotated ones). That rounds differently from
-/// the baseline's
-/// `(p − (o ± pad))·(1/d)` — by ε|o ± pad| more in plane terms, well inside the padding —
+/// hierarchies, per node for rotated ones). That rounds differently from the baseline's
+/// `(p − (o ± pad))·(1/d)` — by 2ε|o ± pad| more in plane terms, well inside the padding —
 /// so the two may differ on which boxes a grazing ray enters, never on the hits. Only for
 /// rays whose `(|o|₁ + pad)/`[`TINY`] is finite (see [`FMA_REACH`]).
 #[cfg(target_arch = "x86_64")]
@@ -129,11 +129,12 @@ fn test_node_avx<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32
             let d = _mm_fmadd_ps(c2, dz, _mm_fmadd_ps(c1, dy, _mm_mul_ps(c0, dx)));
             (Vec3A::from(o), Vec3A::from(d))
         };
-        // (o ± pad)/d by divisions of their own, which run alongside 1/d rather than
-        // after it: the visit's dependency chain stays as short as the baseline's.
+        // (o ± pad)·(1/d) by multiplications: divisions of their own, which would run
+        // beside 1/d, measured 3–4 % slower (the divider's throughput, not the chain).
         let d = safe_dir(d);
         let pad = Vec3A::splat(l.pad);
-        (Vec3A::ONE / d, (o + pad) / d, (o - pad) / d)
+        let inv = Vec3A::ONE / d;
+        (inv, (o + pad) * inv, (o - pad) * inv)
     } else {
         (l.inv, l.c_lo, l.c_hi)
     };
@@ -159,17 +160,90 @@ fn test_node_avx<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32
     (mask & ((1u32 << n.len) - 1), dist)
 }
 
+/// What the traversal needs of its stack. `push` gives `None` when the stack is full,
+/// and the traversal then gives up (the dispatch reruns the ray with the unbounded one).
+trait WideStack {
+    fn new() -> Self;
+    fn push(&mut self, e: (u32, f32)) -> Option<()>;
+    fn pop(&mut self) -> Option<(u32, f32)>;
+}
+
+/// Entries of the fixed stack. A node visit pushes at most seven, and only children of
+/// nodes on the current path are on the stack, so this covers any hierarchy up to 18
+/// wide levels deep, and a ray rarely needs a fraction of it.
+const FIXED: usize = 128;
+
+/// The fast stack: fixed size, no spill check on pop; its length lives in a register.
+/// One uninitialised array written through a pointer: an array of `MaybeUninit` entries
+/// made the compiler clear all of it for every ray.
+struct FixedStack {
+    e: MaybeUninit<[(u32, f32); FIXED]>,
+    len: usize,
+}
+
+impl WideStack for FixedStack {
+    #[inline(always)]
+    fn new() -> Self {
+        let mut s = MaybeUninit::<Self>::uninit();
+        // SAFETY: `len` is written and `e` may stay uninitialised (it is a MaybeUninit).
+        unsafe {
+            std::ptr::addr_of_mut!((*s.as_mut_ptr()).len).write(0);
+            s.assume_init()
+        }
+    }
+    #[inline(always)]
+    fn push(&mut self, e: (u32, f32)) -> Option<()> {
+        if self.len == FIXED {
+            return None;
+        }
+        // SAFETY: `len < FIXED`, so the entry lies inside the array.
+        unsafe {
+            self.e
+                .as_mut_ptr()
+                .cast::<(u32, f32)>()
+                .add(self.len)
+                .write(e)
+        };
+        self.len += 1;
+        Some(())
+    }
+    #[inline(always)]
+    fn pop(&mut self) -> Option<(u32, f32)> {
+        self.len = self.len.checked_sub(1)?;
+        // SAFETY: entries below the old length were written by `push`.
+        Some(unsafe { self.e.as_ptr().cast::<(u32, f32)>().add(self.len).read() })
+    }
+}
+
+/// The unbounded stack, for the rare ray that fills the fixed one.
+impl WideStack for Stack {
+    #[inline(always)]
+    fn new() -> Self {
+        Stack::new()
+    }
+    #[inline(always)]
+    fn push(&mut self, e: (u32, f32)) -> Option<()> {
+        Stack::push(self, e);
+        Some(())
+    }
+    #[inline(always)]
+    fn pop(&mut self) -> Option<(u32, f32)> {
+        Stack::pop(self)
+    }
+}
+
 /// Rays whose origin lies farther than this (|o − c|₁ plus the padding, c the
 /// hierarchy's origin) take the baseline test: `(o ± pad)/`[`TINY`] must stay finite for
 /// the fused one.
 const FMA_REACH: f32 = 1e8;
 
+/// One ray's traversal with stack `S`; `None` if `S` filled up (nothing is counted then).
 #[inline(always)]
-fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
+fn traverse<S: WideStack, const ROTATE: bool, const ANY: bool, const AVX: bool>(
     w: &WideBvh,
     r: &PreparedRay,
     out: &mut Counters,
-) -> Option<Hit> {
+) -> Option<Option<Hit>> {
     // Counted locally, so the counts stay in registers, and added to `out` at the end.
     let mut c = Counters {
         rays: 1,
@@ -190,9 +264,11 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
         c_hi: (o - Vec3A::splat(r.pad)) * inv,
     };
     let mut best = Closest::new(ray);
-    let mut stack = Stack::new();
-    stack.push((0, ray.tmin));
-    'pop: while let Some((popped, t)) = stack.pop() {
+    let mut stack = S::new();
+    // The root is not pushed: writing it into the empty stack made the compiler clear
+    // the whole array for every ray.
+    let mut root = Some((0, ray.tmin));
+    'pop: while let Some((popped, t)) = root.take().or_else(|| stack.pop()) {
         if t > best.hit.t {
             continue;
         }
@@ -220,7 +296,7 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
                 } else {
                     (l1, l0)
                 };
-                stack.push((n.child[b], near[b]));
+                stack.push((n.child[b], near[b]))?;
                 cur = n.child[a];
                 continue;
             }
@@ -244,7 +320,7 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
                 insert((near[lane], n.child[lane]), &mut k);
             }
             for &(t, cr) in &order[..k - 1] {
-                stack.push((cr, t));
+                stack.push((cr, t))?;
             }
             cur = order[k - 1].1;
         }
@@ -262,7 +338,7 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
                 let prim = w.prim_ids[b * LANES + lane];
                 if ANY {
                     out.add(&c);
-                    return Some(Hit { prim, t: ts[lane] });
+                    return Some(Some(Hit { prim, t: ts[lane] }));
                 }
                 best.offer(prim, ts[lane], &c);
             }
@@ -270,7 +346,7 @@ fn traverse<const ROTATE: bool, const ANY: bool, const AVX: bool>(
     }
     let hit = best.finish(&mut c);
     out.add(&c);
-    hit
+    Some(hit)
 }
 
 /// Whether the traversal may use AVX2 where the CPU has it (see [`set_avx`]).
@@ -291,7 +367,8 @@ fn traverse_avx<const ROTATE: bool, const ANY: bool>(
     r: &PreparedRay,
     c: &mut Counters,
 ) -> Option<Hit> {
-    traverse::<ROTATE, ANY, true>(w, r, c)
+    traverse::<FixedStack, ROTATE, ANY, true>(w, r, c)
+        .unwrap_or_else(|| traverse::<Stack, ROTATE, ANY, true>(w, r, c).expect("unbounded"))
 }
 
 impl WideBvh {
@@ -312,11 +389,19 @@ impl WideBvh {
                 }
             };
         }
-        if self.rotated {
-            traverse::<true, ANY, false>(self, &r, c)
+        let fixed = if self.rotated {
+            traverse::<FixedStack, true, ANY, false>(self, &r, c)
         } else {
-            traverse::<false, ANY, false>(self, &r, c)
-        }
+            traverse::<FixedStack, false, ANY, false>(self, &r, c)
+        };
+        fixed.unwrap_or_else(|| {
+            if self.rotated {
+                traverse::<Stack, true, ANY, false>(self, &r, c)
+            } else {
+                traverse::<Stack, false, ANY, false>(self, &r, c)
+            }
+            .expect("the unbounded stack never fills")
+        })
     }
 
     /// The closest hit with `tmin < t < tmax`; ties go to the smaller triangle number.
