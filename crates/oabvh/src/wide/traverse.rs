@@ -166,11 +166,16 @@ trait WideStack {
     fn new() -> Self;
     fn push(&mut self, e: (u32, f32)) -> Option<()>;
     fn pop(&mut self) -> Option<(u32, f32)>;
+    /// Pushes the first `k` of eight entries given as two vectors of four (child,
+    /// distance) pairs each.
+    #[cfg(target_arch = "x86_64")]
+    fn push8(&mut self, e: [std::arch::x86_64::__m256i; 2], k: usize) -> Option<()>;
 }
 
-/// Entries of the fixed stack. A node visit pushes at most seven, and only children of
-/// nodes on the current path are on the stack, so this covers any hierarchy up to 18
-/// wide levels deep, and a ray rarely needs a fraction of it.
+/// Entries of the fixed stack. A node visit pushes at most seven (writing eight, see
+/// [`WideStack::push8`]), and only children of nodes on the current path are on the
+/// stack, so this covers any hierarchy up to 17 wide levels deep, and a ray rarely needs
+/// a fraction of it.
 const FIXED: usize = 128;
 
 /// The fast stack: fixed size, no spill check on pop; its length lives in a register.
@@ -213,6 +218,28 @@ impl WideStack for FixedStack {
         // SAFETY: entries below the old length were written by `push`.
         Some(unsafe { self.e.as_ptr().cast::<(u32, f32)>().add(self.len).read() })
     }
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn push8(&mut self, e: [std::arch::x86_64::__m256i; 2], k: usize) -> Option<()> {
+        use std::arch::x86_64::*;
+        if self.len + 8 > FIXED {
+            return None;
+        }
+        // SAFETY: the eight entries from `len` lie inside the array; only called from
+        // the AVX2 traversal.
+        unsafe {
+            let p = self
+                .e
+                .as_mut_ptr()
+                .cast::<(u32, f32)>()
+                .add(self.len)
+                .cast::<__m256i>();
+            _mm256_storeu_si256(p, e[0]);
+            _mm256_storeu_si256(p.add(1), e[1]);
+        }
+        self.len += k;
+        Some(())
+    }
 }
 
 /// The unbounded stack, for the rare ray that fills the fixed one.
@@ -229,6 +256,106 @@ impl WideStack for Stack {
     #[inline(always)]
     fn pop(&mut self) -> Option<(u32, f32)> {
         Stack::pop(self)
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn push8(&mut self, e: [std::arch::x86_64::__m256i; 2], k: usize) -> Option<()> {
+        // SAFETY: two 32-byte vectors are 64 bytes, eight (u32, f32) pairs.
+        let all: [(u32, f32); 8] = unsafe { std::mem::transmute(e) };
+        for &x in &all[..k] {
+            Stack::push(self, x);
+        }
+        Some(())
+    }
+}
+
+/// The order in which a node's hit children are visited: by ascending key, the entry
+/// distance's bits as an integer (which orders non-negative floats) without the lowest
+/// three (so that eight lanes can carry their lane number in them) and kept above
+/// `i32::MIN` (which −0.0 would reach); ties go to the lower lane. Only the order
+/// depends on it: the distances pushed are exact.
+#[inline(always)]
+fn visit_key(near: f32, lane: usize) -> i32 {
+    ((near.to_bits() as i32) & !7).max(i32::MIN + 8) | lane as i32
+}
+
+/// [`visit_key`]'s order of a node's hit children with AVX2 and no data-dependent branch:
+/// the keys (missed lanes get `i32::MIN`) sorted in descending order by a 19-comparator
+/// network (Knuth's for eight), and the nearest found apart by a horizontal minimum,
+/// which is shorter and on the way to the next node. Returns the nearest child and the
+/// eight (child, distance) pairs farthest first, of which the first `k − 1` are to be
+/// pushed for `k` hit children.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn order_avx(
+    n: &WideNode,
+    near: &[f32; WIDTH],
+    mask: u32,
+) -> (u32, [std::arch::x86_64::__m256i; 2]) {
+    use std::arch::x86_64::*;
+    // SAFETY: only reached from `traverse_avx` (AVX2); loads read the node's eight
+    // references and the eight distances.
+    unsafe {
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        let hit = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bit), bit);
+        let d = _mm256_loadu_ps(near.as_ptr());
+        // The distance part is kept above i32::MIN (which -0.0 and the tiniest negative
+        // distances would reach), so every hit key is above every missed one.
+        let keys = _mm256_or_si256(
+            _mm256_max_epi32(
+                _mm256_and_si256(_mm256_castps_si256(d), _mm256_set1_epi32(!7)),
+                _mm256_set1_epi32(i32::MIN + 8),
+            ),
+            lanes,
+        );
+        let keys = _mm256_blendv_epi8(_mm256_set1_epi32(i32::MIN), keys, hit);
+        // The nearest: the smallest hit key, by a horizontal minimum (shorter than the
+        // sort, and on the path to the next node).
+        let missed_high = _mm256_blendv_epi8(_mm256_set1_epi32(i32::MAX), keys, hit);
+        let m = _mm256_min_epi32(
+            missed_high,
+            _mm256_shuffle_epi32::<0b01_00_11_10>(missed_high),
+        );
+        let m = _mm256_min_epi32(m, _mm256_shuffle_epi32::<0b10_11_00_01>(m));
+        let m = _mm256_min_epi32(m, _mm256_permute2x128_si256::<0x01>(m, m));
+        let first = (_mm256_cvtsi256_si32(m) & 7) as usize;
+        // Descending sort network; each layer: partner lanes, then max to the lower and
+        // min to the higher position of each pair.
+        let mut v = keys;
+        macro_rules! layer {
+            ($p:expr, $imm:literal) => {
+                let p = $p;
+                v = _mm256_blend_epi32::<$imm>(_mm256_max_epi32(v, p), _mm256_min_epi32(v, p));
+            };
+        }
+        layer!(_mm256_shuffle_epi32::<0b01_00_11_10>(v), 0xCC);
+        layer!(_mm256_permute2x128_si256::<0x01>(v, v), 0xF0);
+        layer!(_mm256_shuffle_epi32::<0b10_11_00_01>(v), 0xAA);
+        layer!(
+            _mm256_permutevar8x32_epi32(v, _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7)),
+            0x30
+        );
+        layer!(
+            _mm256_permutevar8x32_epi32(v, _mm256_setr_epi32(0, 4, 2, 6, 1, 5, 3, 7)),
+            0x50
+        );
+        layer!(
+            _mm256_permutevar8x32_epi32(v, _mm256_setr_epi32(0, 2, 1, 4, 3, 6, 5, 7)),
+            0x54
+        );
+        let idx = _mm256_and_si256(v, _mm256_set1_epi32(7));
+        let child = _mm256_permutevar8x32_epi32(_mm256_loadu_si256(n.child.as_ptr().cast()), idx);
+        let dist = _mm256_permutevar8x32_epi32(_mm256_castps_si256(d), idx);
+        let lo = _mm256_unpacklo_epi32(child, dist);
+        let hi = _mm256_unpackhi_epi32(child, dist);
+        (
+            n.child[first],
+            [
+                _mm256_permute2x128_si256::<0x20>(lo, hi),
+                _mm256_permute2x128_si256::<0x31>(lo, hi),
+            ],
+        )
     }
 }
 
@@ -282,47 +409,38 @@ fn traverse<S: WideStack, const ROTATE: bool, const ANY: bool, const AVX: bool>(
             if mask == 0 {
                 continue 'pop;
             }
-            let l0 = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            if mask == 0 {
-                cur = n.child[l0];
+            if mask & (mask - 1) == 0 {
+                cur = n.child[mask.trailing_zeros() as usize];
                 continue;
             }
-            let l1 = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            if mask == 0 {
-                let (a, b) = if near[l0] <= near[l1] {
-                    (l0, l1)
-                } else {
-                    (l1, l0)
-                };
-                stack.push((n.child[b], near[b]))?;
-                cur = n.child[a];
+            // Two or more: visited in the order of `visit_key`, nearest first; all but
+            // the nearest are pushed, farthest first.
+            #[cfg(target_arch = "x86_64")]
+            if AVX {
+                let (next, entries) = order_avx(n, &near, mask);
+                stack.push8(entries, mask.count_ones() as usize - 1)?;
+                cur = next;
                 continue;
             }
-            // Three or more: insertion sort, nearest last, then push all but it.
-            let mut order = [(0f32, 0u32); WIDTH];
-            order[0] = (near[l0], n.child[l0]);
-            let mut k = 1;
-            let mut insert = |e: (f32, u32), k: &mut usize| {
-                let mut j = *k;
+            let mut order = [(0i32, 0f32, 0u32); WIDTH];
+            let mut k = 0;
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                // Insertion sort, largest key first.
+                let e = (visit_key(near[lane], lane), near[lane], n.child[lane]);
+                let mut j = k;
                 while j > 0 && order[j - 1].0 < e.0 {
                     order[j] = order[j - 1];
                     j -= 1;
                 }
                 order[j] = e;
-                *k += 1;
-            };
-            insert((near[l1], n.child[l1]), &mut k);
-            while mask != 0 {
-                let lane = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                insert((near[lane], n.child[lane]), &mut k);
+                k += 1;
             }
-            for &(t, cr) in &order[..k - 1] {
+            for &(_, t, cr) in &order[..k - 1] {
                 stack.push((cr, t))?;
             }
-            cur = order[k - 1].1;
+            cur = order[k - 1].2;
         }
         let Err((first, count)) = decode(cur) else {
             unreachable!("the loop above ends at a leaf")
