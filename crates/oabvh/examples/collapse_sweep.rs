@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release -p oabvh --example collapse_sweep -- MESH ploc obb 1,1 4,1 8,0.5`
 //! (`PLOC_RADIUS=16` to change the PLOC search radius, `PASSES=3` for fewer timed passes,
-//! `BUILDS=5` to report the fastest of five builds and collapses)
+//! `BUILDS=5` to report the fastest of five builds and collapses, `SET=primary` or
+//! `SET=inside` for another ray set)
 use oabvh::rays::standard_rays;
 use oabvh::*;
 use std::time::Instant;
@@ -33,7 +34,13 @@ fn main() {
         fastest * 1e3,
         bopts.ploc_radius
     );
-    let rays = standard_rays("diffuse", &mesh, &bvh, 256).unwrap();
+    let rays = standard_rays(
+        &std::env::var("SET").unwrap_or("diffuse".into()),
+        &mesh,
+        &bvh,
+        256,
+    )
+    .unwrap();
     for spec in &args[4..] {
         let v: Vec<f32> = spec.split(',').map(|x| x.parse().unwrap()).collect();
         let opts = WideOptions {

@@ -74,8 +74,10 @@ pub struct PreparedRay {
 impl PreparedRay {
     /// Precomputes the ray's constants.
     pub fn new(ray: &Ray) -> Self {
-        let d = ray.dir;
-        let a = d.abs();
+        // On arrays rather than through glam's per-component index, which branches.
+        let d = ray.dir.to_array();
+        let o = ray.origin.to_array();
+        let a = ray.dir.abs();
         let kz = if a.x > a.y {
             if a.x > a.z {
                 0
@@ -87,8 +89,9 @@ impl PreparedRay {
         } else {
             2
         };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
+        // The two axes after kz, cyclically.
+        const NEXT: [[usize; 2]; 3] = [[1, 2], [2, 0], [0, 1]];
+        let [mut kx, mut ky] = NEXT[kz];
         // Keep the triangle's winding when the dominant component is negative.
         if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
@@ -98,9 +101,9 @@ impl PreparedRay {
             pad: 0.0,
             origin_lo: ray.origin,
             origin_hi: ray.origin,
-            inv_dir: Vec3::ONE / d,
+            inv_dir: Vec3::ONE / ray.dir,
             k: [kx, ky, kz],
-            ok: [ray.origin[kx], ray.origin[ky], ray.origin[kz]],
+            ok: [o[kx], o[ky], o[kz]],
             shear: Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]),
         }
     }
