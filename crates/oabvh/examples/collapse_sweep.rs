@@ -1,5 +1,5 @@
 //! Sweeps the wide collapse settings on one mesh: for each `max_leaf,tri_cost` pair, the
-//! collapse time, node and leaf figures, tests per `diffuse` ray (256×256) and the rate on
+//! collapse time, node and leaf figures (`max_leaf,tri_cost[,rotation_cost]`), tests per `diffuse` ray (256×256) and the rate on
 //! one thread (best of ten passes).
 //!
 //! `cargo run --release -p oabvh --example collapse_sweep -- MESH ploc obb 1,1 4,1 8,0.5`
@@ -46,6 +46,10 @@ fn main() {
         let opts = WideOptions {
             max_leaf: v[0] as u32,
             tri_cost: v[1],
+            rotation_cost: v
+                .get(2)
+                .copied()
+                .unwrap_or(WideOptions::default().rotation_cost),
         };
         let mut cms = f64::INFINITY;
         let mut w = None;

@@ -34,7 +34,14 @@ fn every_collapse_setting_is_exact() {
         for hull in [HullKind::Obb, HullKind::Aabb] {
             let bvh = build(mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
             for (max_leaf, tri_cost) in [(1, 1.0), (4, 0.5), (4, 2.0), (MAX_LEAF, 0.25)] {
-                let w = WideBvh::new(&bvh, &WideOptions { max_leaf, tri_cost }).unwrap();
+                // Rotation cost 0 keeps every chosen frame, so the rotated traversal is
+                // what the OBB hierarchies test here (the default's choice: below).
+                let opts = WideOptions {
+                    max_leaf,
+                    tri_cost,
+                    rotation_cost: 0.0,
+                };
+                let w = WideBvh::new(&bvh, &opts).unwrap();
                 w.validate().unwrap();
                 let s = w.stats();
                 assert!(
@@ -73,6 +80,7 @@ fn bigger_leaves_mean_fewer_node_tests() {
             &WideOptions {
                 max_leaf,
                 tri_cost: 0.25,
+                ..Default::default()
             },
         )
         .unwrap();
@@ -167,10 +175,25 @@ fn refusals() {
             &WideOptions {
                 max_leaf,
                 tri_cost: 1.0,
+                ..Default::default()
             },
         )
         .unwrap_err();
         assert!(e.contains("at most"), "{e}");
+    }
+    for (tri_cost, rotation_cost, what) in [
+        (0.0, 0.2, "triangle block cost"),
+        (f32::NAN, 0.2, "triangle block cost"),
+        (1.0, -1.0, "rotation cost"),
+        (1.0, f32::INFINITY, "rotation cost"),
+    ] {
+        let opts = WideOptions {
+            tri_cost,
+            rotation_cost,
+            ..Default::default()
+        };
+        let e = WideBvh::new(&bvh, &opts).unwrap_err();
+        assert!(e.contains(what), "{e}");
     }
     // A binary hierarchy with one leaf of all 992 triangles.
     let big_leaf = oabvh::Bvh {
@@ -214,7 +237,13 @@ fn avx_and_baseline_traversals_agree() {
     let rays = rays_for(&mesh);
     for hull in [HullKind::Obb, HullKind::Aabb] {
         let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
-        let w = WideBvh::from_bvh(&bvh).unwrap();
+        // Every chosen frame kept (rotation cost 0), so the rotated paths are compared.
+        let opts = WideOptions {
+            rotation_cost: 0.0,
+            ..Default::default()
+        };
+        let w = WideBvh::new(&bvh, &opts).unwrap();
+        assert_eq!(w.rotated, hull == HullKind::Obb);
         let run = |avx: bool| {
             oabvh::wide::set_avx(avx);
             let mut c = Counters::default();
@@ -285,9 +314,19 @@ fn check_far_rays(mesh: &Mesh) {
     let truth = brute_hits(mesh, &rays);
     let hits = truth.iter().filter(|h| h.is_some()).count();
     assert!(hits > 50, "{}: too few hits ({hits}) to test", mesh.name);
-    for hull in [HullKind::Obb, HullKind::Aabb] {
+    // Oriented with every chosen frame kept (rotation cost 0), with the default choice,
+    // and axis aligned.
+    for (hull, rotation_cost) in [
+        (HullKind::Obb, 0.0),
+        (HullKind::Obb, 0.2),
+        (HullKind::Aabb, 0.2),
+    ] {
         let bvh = build(mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
-        let w = WideBvh::from_bvh(&bvh).unwrap();
+        let opts = WideOptions {
+            rotation_cost,
+            ..Default::default()
+        };
+        let w = WideBvh::new(&bvh, &opts).unwrap();
         for (i, (r, t)) in rays.iter().zip(&truth).enumerate() {
             assert_eq!(
                 w.intersect(r),
@@ -409,4 +448,47 @@ fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
         );
     }
     oabvh::wide::set_avx(true);
+}
+
+/// Oriented frames are kept where they pay for the rotation: on the corrugated roof
+/// (thin slanted strips) the default keeps them, and forcing axis aligned frames there
+/// costs far more tests; on the teapot they would save under 10 % of the box area and
+/// the default makes every node axis aligned. Rotation cost 0 keeps every chosen frame.
+/// Every choice returns brute force's hits.
+#[test]
+fn oriented_frames_only_where_they_pay() {
+    let roof = corrugated_roof(RoofParams::default());
+    let teapot = repo_mesh("teapot.obj");
+    // Whether the hierarchy stays rotated at rotation cost 0, the default 0.2, and 10⁶.
+    for (mesh, expect) in [
+        (&roof, [true, true, false]),
+        (&teapot, [true, false, false]),
+    ] {
+        let bvh = build(mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
+        let rays = rays_for(mesh);
+        let truth = brute_hits(mesh, &rays);
+        let mut tests = Vec::new();
+        for (rotation_cost, rotated) in [0.0, 0.2, 1e6].into_iter().zip(expect) {
+            let opts = WideOptions {
+                rotation_cost,
+                ..Default::default()
+            };
+            let w = WideBvh::new(&bvh, &opts).unwrap();
+            w.validate().unwrap();
+            assert_eq!(
+                w.rotated, rotated,
+                "{}, rotation cost {rotation_cost}",
+                mesh.name
+            );
+            assert_eq!(w.stats().rotated_nodes > 0, rotated);
+            let mut c = Counters::default();
+            for (r, t) in rays.iter().zip(&truth) {
+                assert_eq!(w.intersect_with(r, &mut c), *t, "{}", mesh.name);
+            }
+            tests.push(c.node_tests_per_ray() + c.tri_tests_per_ray());
+        }
+        if mesh.name.contains("roof") {
+            assert!(tests[2] > 1.5 * tests[1], "roof: {tests:?}");
+        }
+    }
 }

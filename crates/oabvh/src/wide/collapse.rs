@@ -78,6 +78,18 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
             opts.max_leaf
         ));
     }
+    if !(opts.rotation_cost >= 0.0 && opts.rotation_cost.is_finite()) {
+        return Err(format!(
+            "wide hierarchy: rotation cost {} (a fraction of a visit: finite and ≥ 0)",
+            opts.rotation_cost
+        ));
+    }
+    if !(opts.tri_cost > 0.0 && opts.tri_cost.is_finite()) {
+        return Err(format!(
+            "wide hierarchy: triangle block cost {} (finite and > 0)",
+            opts.tri_cost
+        ));
+    }
     if bvh.triangles.len() >= MAX_TRIANGLES {
         return Err(format!(
             "wide hierarchy: {} triangles; at most {} are supported",
@@ -175,7 +187,7 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     let (blocks, prim_ids): (Vec<TriBlock>, Vec<[u32; LANES]>) =
         block_src.par_iter().map(fill).unzip();
     let origin = bvh.bounds.center();
-    let nodes = fit_nodes(bvh, origin, plans, &ranges);
+    let nodes = fit_nodes(bvh, origin, plans, &ranges, opts.rotation_cost);
     Ok(WideBvh {
         rotated: nodes.iter().any(|n| !n.is_axis_aligned()),
         nodes,
@@ -223,7 +235,88 @@ fn area(lo: DVec3, hi: DVec3) -> f64 {
 }
 
 /// The planned nodes with their frames and child boxes, centred on `origin`.
-fn fit_nodes(bvh: &Bvh, origin: Vec3, plans: Vec<Plan>, ranges: &[(u32, u32)]) -> Vec<WideNode> {
+/// Each node's frame: the identity for axis aligned hierarchies; for oriented ones the
+/// candidate (the binary node's own box, the axis aligned frame, each child's) whose
+/// estimated child boxes have the least total area — unless, summed over the hierarchy,
+/// the axis aligned frame's areas are within `rotation_cost` of the chosen frames'
+/// (`Σ identity < (1 + rotation_cost)·Σ chosen`): then every node takes the identity,
+/// and the traversal skips rotating the ray. The estimated visits grow by that ratio at
+/// most, while a rotated visit costs about 20 % more (see [`WideOptions::rotation_cost`]).
+fn choose_frames(
+    bvh: &Bvh,
+    origin: Vec3,
+    plans: &[Plan],
+    ranges: &[(u32, u32)],
+    rotation_cost: f32,
+) -> Vec<Frame> {
+    let Hulls::Obb(h) = &bvh.hulls else {
+        return vec![IDENTITY; plans.len()];
+    };
+    let tris = &bvh.triangles;
+    let sub = |b: u32| {
+        let (s, e) = ranges[b as usize];
+        &tris[s as usize..e as usize]
+    };
+    // Per node: the chosen frame, its estimated area sum and the identity's.
+    let chosen: Vec<(Frame, f64, f64)> = plans
+        .par_iter()
+        .map(|p| {
+            let kids = &p.kids[..p.len];
+            let mut frames: Vec<Frame> = vec![h[p.bin as usize].axes, IDENTITY];
+            frames.extend(kids.iter().map(|&k| h[k as usize].axes));
+            let estimate = |f: &Frame, k: u32| -> (DVec3, DVec3) {
+                let (s, e) = ranges[k as usize];
+                let node = bvh.nodes[k as usize];
+                if e - s <= SCAN_ESTIMATE || node.is_leaf() {
+                    return scan(f, origin, sub(k));
+                }
+                let mut lo = DVec3::INFINITY;
+                let mut hi = DVec3::NEG_INFINITY;
+                for g in [node.first, node.first + 1] {
+                    let b = &h[g as usize];
+                    for a in 0..3 {
+                        let (l, u) = b.interval(f[a]);
+                        let o = f[a].dot(origin) as f64;
+                        lo[a] = lo[a].min(l as f64 - o);
+                        hi[a] = hi[a].max(u as f64 - o);
+                    }
+                }
+                (lo, hi)
+            };
+            let cost = |f: &Frame| -> f64 {
+                kids.iter()
+                    .map(|&k| {
+                        let (l, u) = estimate(f, k);
+                        area(l, u)
+                    })
+                    .sum()
+            };
+            let costs: Vec<f64> = frames.iter().map(cost).collect();
+            let best = (0..frames.len())
+                .min_by(|&a, &b| costs[a].total_cmp(&costs[b]))
+                .unwrap_or(1);
+            (frames[best], costs[best], costs[1])
+        })
+        .collect();
+    let (best, identity) = chosen
+        .iter()
+        .fold((0.0, 0.0), |(b, i), c| (b + c.1, i + c.2));
+    if identity < (1.0 + rotation_cost as f64) * best {
+        return vec![IDENTITY; plans.len()];
+    }
+    chosen.into_iter().map(|c| c.0).collect()
+}
+
+/// The wide nodes of `plans`, each child's box fitted exactly to its triangles in the
+/// node's frame.
+fn fit_nodes(
+    bvh: &Bvh,
+    origin: Vec3,
+    plans: Vec<Plan>,
+    ranges: &[(u32, u32)],
+    rotation_cost: f32,
+) -> Vec<WideNode> {
+    let frames = choose_frames(bvh, origin, &plans, ranges, rotation_cost);
     let tris = &bvh.triangles;
     let sub = |b: u32| {
         let (s, e) = ranges[b as usize];
@@ -231,68 +324,26 @@ fn fit_nodes(bvh: &Bvh, origin: Vec3, plans: Vec<Plan>, ranges: &[(u32, u32)]) -
     };
     plans
         .par_iter()
-        .map(|p| {
+        .zip(frames.par_iter())
+        .map(|(p, rot)| {
             let kids = &p.kids[..p.len];
-            let (rot, bounds): (Frame, Vec<(DVec3, DVec3)>) = match &bvh.hulls {
-                Hulls::Aabb(h) => {
-                    let b = kids
-                        .iter()
-                        .map(|&k| {
-                            let bx = &h[k as usize];
-                            (
-                                bx.min.as_dvec3() - origin.as_dvec3(),
-                                bx.max.as_dvec3() - origin.as_dvec3(),
-                            )
-                        })
-                        .collect();
-                    (IDENTITY, b)
-                }
-                Hulls::Obb(h) => {
-                    // Candidate frames: the binary node's own box, the axis aligned one
-                    // and each child's; estimated by the children's boxes in each.
-                    let mut frames: Vec<Frame> = vec![h[p.bin as usize].axes, IDENTITY];
-                    frames.extend(kids.iter().map(|&k| h[k as usize].axes));
-                    let estimate = |f: &Frame, k: u32| -> (DVec3, DVec3) {
-                        let (s, e) = ranges[k as usize];
-                        let node = bvh.nodes[k as usize];
-                        if e - s <= SCAN_ESTIMATE || node.is_leaf() {
-                            return scan(f, origin, sub(k));
-                        }
-                        let mut lo = DVec3::INFINITY;
-                        let mut hi = DVec3::NEG_INFINITY;
-                        for g in [node.first, node.first + 1] {
-                            let b = &h[g as usize];
-                            for a in 0..3 {
-                                let (l, u) = b.interval(f[a]);
-                                let o = f[a].dot(origin) as f64;
-                                lo[a] = lo[a].min(l as f64 - o);
-                                hi[a] = hi[a].max(u as f64 - o);
-                            }
-                        }
-                        (lo, hi)
-                    };
-                    let best = frames
-                        .iter()
-                        .map(|f| {
-                            let cost: f64 = kids
-                                .iter()
-                                .map(|&k| {
-                                    let (l, u) = estimate(f, k);
-                                    area(l, u)
-                                })
-                                .sum();
-                            (cost, *f)
-                        })
-                        .min_by(|a, b| a.0.total_cmp(&b.0))
-                        .map(|(_, f)| f)
-                        .unwrap_or(IDENTITY);
-                    let b = kids.iter().map(|&k| scan(&best, origin, sub(k))).collect();
-                    (best, b)
-                }
+            let bounds: Vec<(DVec3, DVec3)> = match &bvh.hulls {
+                // Axis aligned hierarchies: the children's own boxes, exact already.
+                Hulls::Aabb(h) => kids
+                    .iter()
+                    .map(|&k| {
+                        let bx = &h[k as usize];
+                        (
+                            bx.min.as_dvec3() - origin.as_dvec3(),
+                            bx.max.as_dvec3() - origin.as_dvec3(),
+                        )
+                    })
+                    .collect(),
+                Hulls::Obb(_) => kids.iter().map(|&k| scan(rot, origin, sub(k))).collect(),
             };
             let mut node = WideNode {
                 planes: [[[0.0; 4]; GROUPS]; 6],
-                cols: super::transpose(&rot).map(Vec3A::from),
+                cols: super::transpose(rot).map(Vec3A::from),
                 child: [0; WIDTH],
                 len: p.len as u32,
             };

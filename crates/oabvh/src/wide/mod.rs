@@ -32,6 +32,14 @@ pub struct WideOptions {
     /// [`TriBlock`]) relative to one binary node (two child boxes) in the SAH that
     /// decides which subtrees become leaves.
     pub tri_cost: f32,
+    /// How much more a visit of a rotated node costs than one of an axis aligned node
+    /// (rotating the ray, 1/d per node): oriented frames are kept only if, summed over
+    /// the hierarchy, the axis aligned frame's estimated child box areas exceed theirs by
+    /// more than this fraction; otherwise every node is axis aligned and the traversal
+    /// skips the rotation. 0 keeps every chosen frame. The default, 0.2, is what a rotated
+    /// visit measured (identity frames on the shared meshes traced 1.04–1.18× faster where
+    /// they cost 5–16 % more area, and 2× slower on the corrugated roof, 4.5× the area).
+    pub rotation_cost: f32,
 }
 
 impl Default for WideOptions {
@@ -39,6 +47,7 @@ impl Default for WideOptions {
         Self {
             max_leaf: 4,
             tri_cost: 1.0,
+            rotation_cost: 0.2,
         }
     }
 }
