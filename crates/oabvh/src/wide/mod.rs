@@ -6,8 +6,10 @@
 //! as one leaf (at most [`WideOptions::max_leaf`] triangles) become leaves. Each wide node
 //! has one rotation (for oriented hierarchies) chosen from its binary node's own oriented
 //! box, the axis aligned frame and its children's frames by the estimated surface area of
-//! the eight child boxes; the boxes are then fitted exactly to the children's vertices in
-//! that frame. A ray is rotated once per node and its eight child boxes are tested together
+//! the eight child boxes — unless, over the whole hierarchy, the axis aligned frame would
+//! cost little more area ([`WideOptions::rotation_cost`]), in which case every node is
+//! axis aligned and the ray is never rotated; the boxes are then fitted exactly to the
+//! children's vertices in that frame. A ray is rotated once per node and its eight child boxes are tested together
 //! with SIMD (four-lane groups); a leaf's triangles are stored and tested four at a time
 //! (see [`TriBlock`]).
 
