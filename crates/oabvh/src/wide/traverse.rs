@@ -166,8 +166,8 @@ trait WideStack {
     fn new() -> Self;
     fn push(&mut self, e: (u32, f32)) -> Option<()>;
     fn pop(&mut self) -> Option<(u32, f32)>;
-    /// Pushes the first `k` of eight entries given as two vectors of four (child,
-    /// distance) pairs each.
+    /// Pushes the first `k` of eight entries given as two vectors of four
+    /// `[child, distance bits]` pairs each.
     #[cfg(target_arch = "x86_64")]
     fn push8(&mut self, e: [std::arch::x86_64::__m256i; 2], k: usize) -> Option<()>;
 }
@@ -179,10 +179,12 @@ trait WideStack {
 const FIXED: usize = 128;
 
 /// The fast stack: fixed size, no spill check on pop; its length lives in a register.
-/// One uninitialised array written through a pointer: an array of `MaybeUninit` entries
-/// made the compiler clear all of it for every ray.
+/// Entries are `[child, distance bits]`, a layout [`WideStack::push8`]'s vector stores
+/// can rely on (a tuple's is unspecified). One uninitialised array written through a
+/// pointer: an array of `MaybeUninit` entries made the compiler clear all of it for every
+/// ray.
 struct FixedStack {
-    e: MaybeUninit<[(u32, f32); FIXED]>,
+    e: MaybeUninit<[[u32; 2]; FIXED]>,
     len: usize,
 }
 
@@ -205,9 +207,9 @@ impl WideStack for FixedStack {
         unsafe {
             self.e
                 .as_mut_ptr()
-                .cast::<(u32, f32)>()
+                .cast::<[u32; 2]>()
                 .add(self.len)
-                .write(e)
+                .write([e.0, e.1.to_bits()])
         };
         self.len += 1;
         Some(())
@@ -216,7 +218,8 @@ impl WideStack for FixedStack {
     fn pop(&mut self) -> Option<(u32, f32)> {
         self.len = self.len.checked_sub(1)?;
         // SAFETY: entries below the old length were written by `push`.
-        Some(unsafe { self.e.as_ptr().cast::<(u32, f32)>().add(self.len).read() })
+        let [child, t] = unsafe { self.e.as_ptr().cast::<[u32; 2]>().add(self.len).read() };
+        Some((child, f32::from_bits(t)))
     }
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
@@ -231,7 +234,7 @@ impl WideStack for FixedStack {
             let p = self
                 .e
                 .as_mut_ptr()
-                .cast::<(u32, f32)>()
+                .cast::<[u32; 2]>()
                 .add(self.len)
                 .cast::<__m256i>();
             _mm256_storeu_si256(p, e[0]);
@@ -260,10 +263,11 @@ impl WideStack for Stack {
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     fn push8(&mut self, e: [std::arch::x86_64::__m256i; 2], k: usize) -> Option<()> {
-        // SAFETY: two 32-byte vectors are 64 bytes, eight (u32, f32) pairs.
-        let all: [(u32, f32); 8] = unsafe { std::mem::transmute(e) };
-        for &x in &all[..k] {
-            Stack::push(self, x);
+        // SAFETY: two 32-byte vectors are 64 bytes, eight [child, distance bits] pairs,
+        // and every bit pattern is a valid u32.
+        let all: [[u32; 2]; 8] = unsafe { std::mem::transmute(e) };
+        for &[child, t] in &all[..k] {
+            Stack::push(self, (child, f32::from_bits(t)));
         }
         Some(())
     }
@@ -273,7 +277,8 @@ impl WideStack for Stack {
 /// distance's bits as an integer (which orders non-negative floats) without the lowest
 /// three (so that eight lanes can carry their lane number in them) and kept above
 /// `i32::MIN` (which −0.0 would reach); ties go to the lower lane. Only the order
-/// depends on it: the distances pushed are exact.
+/// depends on it: the distances pushed are exact (so negative entry distances, possible
+/// with `tmin < 0`, may be visited out of order, which costs time, never a hit).
 #[inline(always)]
 fn visit_key(near: f32, lane: usize) -> i32 {
     ((near.to_bits() as i32) & !7).max(i32::MIN + 8) | lane as i32
@@ -283,8 +288,8 @@ fn visit_key(near: f32, lane: usize) -> i32 {
 /// the keys (missed lanes get `i32::MIN`) sorted in descending order by a 19-comparator
 /// network (Knuth's for eight), and the nearest found apart by a horizontal minimum,
 /// which is shorter and on the way to the next node. Returns the nearest child and the
-/// eight (child, distance) pairs farthest first, of which the first `k − 1` are to be
-/// pushed for `k` hit children.
+/// eight `[child, distance bits]` pairs farthest first, of which the first `k − 1` are to
+/// be pushed for `k` hit children.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn order_avx(
@@ -485,8 +490,9 @@ fn traverse_avx<const ROTATE: bool, const ANY: bool>(
     r: &PreparedRay,
     c: &mut Counters,
 ) -> Option<Hit> {
-    traverse::<FixedStack, ROTATE, ANY, true>(w, r, c)
-        .unwrap_or_else(|| traverse::<Stack, ROTATE, ANY, true>(w, r, c).expect("unbounded"))
+    traverse::<FixedStack, ROTATE, ANY, true>(w, r, c).unwrap_or_else(|| {
+        traverse::<Stack, ROTATE, ANY, true>(w, r, c).expect("the unbounded stack never fills")
+    })
 }
 
 impl WideBvh {
