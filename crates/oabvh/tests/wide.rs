@@ -182,7 +182,7 @@ fn refusals() {
         assert!(e.contains("at most"), "{e}");
     }
     for (tri_cost, rotation_cost, what) in [
-        (0.0, 0.2, "triangle block cost"),
+        (-1.0, 0.2, "triangle block cost"),
         (f32::NAN, 0.2, "triangle block cost"),
         (1.0, -1.0, "rotation cost"),
         (1.0, f32::INFINITY, "rotation cost"),

@@ -84,9 +84,9 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
             opts.rotation_cost
         ));
     }
-    if !(opts.tri_cost > 0.0 && opts.tri_cost.is_finite()) {
+    if !(opts.tri_cost >= 0.0 && opts.tri_cost.is_finite()) {
         return Err(format!(
-            "wide hierarchy: triangle block cost {} (finite and > 0)",
+            "wide hierarchy: triangle block cost {} (finite and ≥ 0)",
             opts.tri_cost
         ));
     }
@@ -234,7 +234,6 @@ fn area(lo: DVec3, hi: DVec3) -> f64 {
     e.x * e.y + e.y * e.z + e.z * e.x
 }
 
-/// The planned nodes with their frames and child boxes, centred on `origin`.
 /// Each node's frame: the identity for axis aligned hierarchies; for oriented ones the
 /// candidate (the binary node's own box, the axis aligned frame, each child's) whose
 /// estimated child boxes have the least total area — unless, summed over the hierarchy,
@@ -307,8 +306,8 @@ fn choose_frames(
     chosen.into_iter().map(|c| c.0).collect()
 }
 
-/// The wide nodes of `plans`, each child's box fitted exactly to its triangles in the
-/// node's frame.
+/// The wide nodes of `plans`, centred on `origin`: each child's box fitted exactly to its
+/// triangles in its node's frame.
 fn fit_nodes(
     bvh: &Bvh,
     origin: Vec3,
