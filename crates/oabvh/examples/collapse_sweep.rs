@@ -1,5 +1,6 @@
-//! Sweeps the wide collapse settings on one mesh: for each `max_leaf,tri_cost` pair, the
-//! collapse time, node and leaf figures (`max_leaf,tri_cost[,rotation_cost]`), tests per `diffuse` ray (256×256) and the rate on
+//! Sweeps the wide collapse settings on one mesh: for each `max_leaf,tri_cost` pair (a
+//! third value sets `rotation_cost`), the collapse time, node and leaf figures, tests per
+//! ray of a SPEC.md set (`diffuse` unless `SET` says otherwise, 256×256) and the rate on
 //! one thread (best of ten passes).
 //!
 //! `cargo run --release -p oabvh --example collapse_sweep -- MESH ploc obb 1,1 4,1 8,0.5`
