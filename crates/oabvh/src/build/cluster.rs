@@ -33,22 +33,25 @@ fn key(cost: f32, j: usize) -> u64 {
     ((cost.to_bits() as u64) << 32) | j as u64
 }
 
+/// The multipliers of the tie hash's lower and higher position.
+pub(crate) const TIE_LO: u32 = 0x9E37_79B9;
+pub(crate) const TIE_HI: u32 = 0x85EB_CA6B;
+
 /// Replaces the lowest 8 mantissa bits of a merge cost by a hash of the pair's
 /// positions (a relative change below 2⁻¹⁵). The result is still symmetric, so the
 /// cheapest pair stays mutual, but equal costs no longer all resolve towards the lowest
 /// position: on regular or coincident geometry, where many merges cost the same, that
 /// rule would let one cluster absorb its neighbours one per round — a chain n deep,
-/// built in n rounds. Hashed ties pair clusters up at random, deterministically.
+/// built in n rounds. Hashed ties pair clusters up at random, deterministically. (32-bit
+/// arithmetic, which the vectorised box search repeats lane by lane.)
 #[inline(always)]
-fn tie_broken(cost: f32, lo: usize, hi: usize) -> f32 {
-    let h = ((lo as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (hi as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F))
-        >> 56;
-    f32::from_bits((cost.to_bits() & !0xFF) | h as u32)
+pub(crate) fn tie_broken(cost: f32, lo: usize, hi: usize) -> f32 {
+    let h = ((lo as u32).wrapping_mul(TIE_LO) ^ (hi as u32).wrapping_mul(TIE_HI)) >> 24;
+    f32::from_bits((cost.to_bits() & !0xFF) | h)
 }
 
 /// Clusters per parallel task.
-const CHUNK: usize = 2048;
+pub(crate) const CHUNK: usize = 2048;
 
 /// How many rows ahead the search prefetches the next new neighbour's shape.
 const PREFETCH_ROWS: usize = 8;
@@ -83,8 +86,10 @@ impl<S> Shapes<'_, S> {
 }
 
 /// For i in `rows` (lo = rows.start) and each of its r right neighbours j (of m
-/// clusters in all), computes cost(i, j) once and offers it to both: `best[i − lo]` and
-/// `best[j − lo]` keep the least [`key`] seen.
+/// clusters in all), computes cost(i, j) once and offers it to both: `cost[i − lo]` and
+/// `cost[j − lo]` keep the least tie-hashed cost bits seen, `pos` its partner. Every
+/// slot is offered positions in increasing order (first from the rows before it, then
+/// from its own row), so keeping the first of equal costs keeps the lower position.
 #[inline(always)]
 fn best_pairs_portable<F: Fitter>(
     f: &F,
@@ -92,21 +97,25 @@ fn best_pairs_portable<F: Fitter>(
     m: usize,
     rows: Range<usize>,
     r: usize,
-    best: &mut [u64],
+    cost: &mut [u32],
+    pos: &mut [u32],
 ) {
     let lo = rows.start;
     for i in rows {
         let top = (i + r).min(m - 1);
         shapes.prefetch(i + r + PREFETCH_ROWS);
         let a = shapes.get(i);
-        let mut bi = best[i - lo];
+        let (mut ci, mut pi) = (cost[i - lo], pos[i - lo]);
         for j in i + 1..=top {
-            let c = tie_broken(f.merged_cost(a, shapes.get(j)), i, j);
-            bi = bi.min(key(c, j));
-            let bj = &mut best[j - lo];
-            *bj = (*bj).min(key(c, i));
+            let c = tie_broken(f.merged_cost(a, shapes.get(j)), i, j).to_bits();
+            if c < ci {
+                (ci, pi) = (c, j as u32);
+            }
+            if c < cost[j - lo] {
+                (cost[j - lo], pos[j - lo]) = (c, i as u32);
+            }
         }
-        best[i - lo] = bi;
+        (cost[i - lo], pos[i - lo]) = (ci, pi);
     }
 }
 
@@ -120,9 +129,10 @@ fn best_pairs_avx2<F: Fitter>(
     m: usize,
     rows: Range<usize>,
     r: usize,
-    best: &mut [u64],
+    cost: &mut [u32],
+    pos: &mut [u32],
 ) {
-    best_pairs_portable(f, shapes, m, rows, r, best)
+    best_pairs_portable(f, shapes, m, rows, r, cost, pos)
 }
 
 /// The search's hot loop, with the widest instructions this CPU has.
@@ -132,14 +142,15 @@ fn best_pairs<F: Fitter>(
     m: usize,
     rows: Range<usize>,
     r: usize,
-    best: &mut [u64],
+    cost: &mut [u32],
+    pos: &mut [u32],
 ) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
         // SAFETY: the CPU was just checked to support the features the function uses.
-        return unsafe { best_pairs_avx2(f, shapes, m, rows, r, best) };
+        return unsafe { best_pairs_avx2(f, shapes, m, rows, r, cost, pos) };
     }
-    best_pairs_portable(f, shapes, m, rows, r, best)
+    best_pairs_portable(f, shapes, m, rows, r, cost, pos)
 }
 
 /// Nearest neighbour (by position) of every cluster; cluster `i` has shape
@@ -169,27 +180,28 @@ fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], slot: &[u32], search: Search) 
                 let lo = start.saturating_sub(r);
                 let end = start + out.len();
                 let hi = (end + r).min(m);
-                let mut best = vec![u64::MAX; hi - lo];
+                let mut cost = vec![u32::MAX; hi - lo];
+                let mut pos = vec![0u32; hi - lo];
                 // Small shapes (AABBs) are gathered once per chunk, so the r reads of
                 // each as a neighbour hit one contiguous buffer; large ones (OBB frame
                 // extents, six cache lines each) are read in place.
                 if std::mem::size_of::<F::Shape>() <= 64 {
                     let local: Vec<F::Shape> =
                         slot[lo..hi].iter().map(|&s| shapes[s as usize]).collect();
-                    best_pairs(f, Shapes::Local(&local, lo), m, lo..end, r, &mut best);
+                    let local = Shapes::Local(&local, lo);
+                    best_pairs(f, local, m, lo..end, r, &mut cost, &mut pos);
                 } else {
-                    best_pairs(f, Shapes::Slots(shapes, slot), m, lo..end, r, &mut best);
+                    let slots = Shapes::Slots(shapes, slot);
+                    best_pairs(f, slots, m, lo..end, r, &mut cost, &mut pos);
                 }
-                for (o, out_nn) in out.iter_mut().enumerate() {
-                    *out_nn = best[start + o - lo] as u32;
-                }
+                out.copy_from_slice(&pos[start - lo..end - lo]);
             });
         }
     }
     nn
 }
 
-fn child<'a, H>(hulls: &'a [H], tris: &'a [[Vec3; 3]], id: u32) -> Child<'a, H> {
+pub(crate) fn child<'a, H>(hulls: &'a [H], tris: &'a [[Vec3; 3]], id: u32) -> Child<'a, H> {
     Child {
         hull: &hulls[id as usize],
         tri: tris.get(id as usize),
@@ -198,14 +210,14 @@ fn child<'a, H>(hulls: &'a [H], tris: &'a [[Vec3; 3]], id: u32) -> Child<'a, H> 
 
 /// What cluster `i` does this round.
 #[derive(Clone, Copy, PartialEq)]
-enum Fate {
+pub(crate) enum Fate {
     Stays,
     Merges(usize),
     Absorbed,
 }
 
 #[inline]
-fn fate(nn: &[u32], i: usize) -> Fate {
+pub(crate) fn fate(nn: &[u32], i: usize) -> Fate {
     let j = nn[i] as usize;
     if j < nn.len() && nn[j] as usize == i {
         if i < j {
@@ -219,7 +231,7 @@ fn fate(nn: &[u32], i: usize) -> Fate {
 }
 
 /// Splits `v` into consecutive pieces of the given lengths.
-fn split_lengths<'a, T>(mut v: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> {
+pub(crate) fn split_lengths<'a, T>(mut v: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> {
     let mut out = Vec::with_capacity(lens.len());
     for &l in lens {
         let (a, b) = v.split_at_mut(l);
@@ -237,6 +249,22 @@ fn split_lengths<'a, T>(mut v: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> 
 /// compacted each round. Slots stay in position order, so the search reads them in
 /// order too.
 pub(crate) fn cluster<F: Fitter>(
+    f: &F,
+    tris: &[[Vec3; 3]],
+    order: Vec<u32>,
+    search: Search,
+    opts: &BuildOptions,
+) -> BuildTree<F::Hull> {
+    if let Search::Window(r) = search {
+        if super::box_cluster::applies(f, r) {
+            return super::box_cluster::cluster(f, tris, order, r, opts);
+        }
+    }
+    cluster_in_slots(f, tris, order, search, opts)
+}
+
+/// [`cluster`] for any shape.
+pub(crate) fn cluster_in_slots<F: Fitter>(
     f: &F,
     tris: &[[Vec3; 3]],
     order: Vec<u32>,

@@ -31,6 +31,16 @@ pub(crate) trait Fitter: Sync {
     fn merge(&self, a: &Self::Shape, b: &Self::Shape) -> Self::Shape;
     /// Surface area of the hull of the union of two clusters.
     fn merged_cost(&self, a: &Self::Shape, b: &Self::Shape) -> f32;
+    /// The shape's (min, max) corners where shapes are axis aligned boxes, which lets the
+    /// PLOC search use its vectorised box kernel (whose cost must then equal
+    /// [`Fitter::merged_cost`] bit for bit); `None` for other shapes.
+    fn corners(&self, _shape: &Self::Shape) -> Option<([f32; 3], [f32; 3])> {
+        None
+    }
+    /// The box shape with these corners, where shapes are axis aligned boxes.
+    fn box_with_corners(&self, _lo: [f32; 3], _hi: [f32; 3]) -> Option<Self::Shape> {
+        None
+    }
     /// The final hull of a node whose subtree's shape is `merged`.
     fn parent_hull(
         &self,
@@ -83,7 +93,18 @@ impl Fitter for AabbFitter {
     #[inline]
     fn merged_cost(&self, a: &AabbShape, b: &AabbShape) -> f32 {
         let e = a.max.max(b.max) - a.min.min(b.min);
-        2.0 * e.dot(Vec3A::new(e.y, e.z, e.x))
+        // Spelled out, in the order the vectorised box search repeats.
+        let area = e.x * e.y + e.y * e.z + e.z * e.x;
+        area + area
+    }
+    fn corners(&self, s: &AabbShape) -> Option<([f32; 3], [f32; 3])> {
+        Some((s.min.into(), s.max.into()))
+    }
+    fn box_with_corners(&self, lo: [f32; 3], hi: [f32; 3]) -> Option<AabbShape> {
+        Some(AabbShape {
+            min: lo.into(),
+            max: hi.into(),
+        })
     }
     fn parent_hull(&self, merged: &AabbShape, _: Child<Aabb>, _: Child<Aabb>) -> Aabb {
         Aabb {

@@ -1,6 +1,8 @@
 //! Builders. All produce the same flat [`Bvh`]: one triangle per leaf, nodes
 //! depth first, hulls of the requested kind.
 
+mod box_cluster;
+mod box_search;
 mod cluster;
 mod fit;
 mod morton;
