@@ -1,8 +1,9 @@
 //! oabvh against Embree 3 and obvhs on the same meshes and the same rays.
 //!
-//! `cargo run --release -- [--res N] [--chart FILE.png] MESH…` (in `bench/peers`; see its
-//! README for the packages it needs). For each mesh: the SPEC.md ray sets (`primary`,
-//! `inside`, `diffuse`) at N×N; every tracer builds (all threads, timed) and traces every
+//! `cargo run --release -- [--res N] [--builds B] [--chart FILE.png] MESH…` (in
+//! `bench/peers`; see its README for the packages it needs). For each mesh: the SPEC.md
+//! ray sets (`primary`, `inside`, `diffuse`) at N×N; every tracer builds B times (all
+//! threads, timed, the median reported; default 3) and traces every
 //! ray closest-hit on one thread (timed, best of passes filling a quarter second); every
 //! tracer's hits are checked against oabvh's, which equal brute force exactly. One
 //! Markdown table on stdout, and a bar chart of the `diffuse` rates as PNG.
@@ -265,7 +266,7 @@ fn main() {
         args.drain(i..(i + 2).min(args.len()));
         v
     };
-    const USAGE: &str = "usage: oabvh-peers [--res N] [--chart FILE.png] MESH…";
+    const USAGE: &str = "usage: oabvh-peers [--res N] [--builds B] [--chart FILE.png] MESH…";
     let fail = |msg: String| -> ! {
         eprintln!("oabvh-peers: {msg}\n{USAGE}");
         std::process::exit(2)
@@ -274,6 +275,11 @@ fn main() {
         None => 512,
         Some(Ok(r)) if (1..=8192).contains(&r) => r,
         Some(_) => fail("--res takes a resolution from 1 to 8192".into()),
+    };
+    let builds: usize = match take("--builds").map(|s| s.parse::<usize>()) {
+        None => 3,
+        Some(Ok(b)) if (1..=100).contains(&b) => b,
+        Some(_) => fail("--builds takes a count from 1 to 100".into()),
     };
     let chart_path = take("--chart").unwrap_or_else(|| "peers.png".into());
     if args.iter().any(|a| a == "--help" || a == "-h") {
@@ -290,7 +296,7 @@ fn main() {
     let mut rows = Vec::new();
     let mut failed = false;
     println!(
-        "SPEC.md ray sets at {res}x{res}; builds on all {} threads; tracing on one thread.\n",
+        "SPEC.md ray sets at {res}x{res}; builds on all {} threads (median of {builds}); tracing on one thread.\n",
         rayon::current_num_threads()
     );
     println!("| mesh | tracer | build ms | primary Mrays/s | inside Mrays/s | diffuse Mrays/s | hits agreeing |");
@@ -361,9 +367,19 @@ fn main() {
             ),
         ];
         for (label, make) in tracers {
-            let t = Instant::now();
-            let tracer = make();
-            let build_ms = t.elapsed().as_secs_f64() * 1e3;
+            // The median of several builds: one build's time swings by tens of per cent
+            // here, the first in a process most (its pages are new).
+            let mut times = Vec::with_capacity(builds);
+            let mut tracer = None;
+            for _ in 0..builds {
+                drop(tracer.take());
+                let t = Instant::now();
+                tracer = Some(make());
+                times.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            times.sort_by(f64::total_cmp);
+            let build_ms = times[times.len() / 2];
+            let tracer = tracer.expect("at least one build");
             let mrays: Vec<f64> = sets.iter().map(|s| rate(tracer.as_ref(), s)).collect();
             let agree = agreement(tracer.as_ref(), &truth, &all);
             if agree < 0.999 {

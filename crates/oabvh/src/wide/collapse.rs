@@ -6,6 +6,7 @@ use super::{
 };
 use crate::bvh::{Bvh, Hulls};
 use crate::geom::rotations::{Frame, IDENTITY};
+use crate::geom::Aabb;
 use crate::memory::{huge_vec, huge_vec_of};
 use glam::{DVec3, Vec3, Vec3A};
 use rayon::prelude::*;
@@ -14,25 +15,41 @@ use rayon::prelude::*;
 /// it by its children's hulls.
 const SCAN_ESTIMATE: u32 = 4;
 
-/// Per binary node: its range of stored triangles, and whether it becomes one leaf.
-type LeafChoice = (Vec<(u32, u32)>, Vec<bool>);
+/// Per binary node: its range of stored triangles, whether it becomes one leaf, and (for
+/// oriented hierarchies) the exact axis aligned box of its triangles.
+type LeafChoice = (Vec<(u32, u32)>, Vec<bool>, Vec<Aabb>);
 
 /// Per binary node, in one bottom-up pass: its range of stored triangles (subtrees are
 /// contiguous in leaf order) and whether it becomes one leaf, by the SAH with a binary
 /// node costing 1 and a block of up to four triangles `tri_cost`. Refuses a hierarchy
 /// laid out otherwise (a child before its parent, or a subtree's triangles not one run),
-/// which the pass and the collapse rely on.
+/// which the pass and the collapse rely on. The boxes (min/max, exact in f32) let nodes
+/// whose frame is the identity skip scanning their triangles.
 fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> Result<LeafChoice, String> {
     let n = bvh.nodes.len();
     let mut range = huge_vec_of(n, (0u32, 0u32));
     let mut cost = huge_vec_of(n, 0f64);
     let mut leaf = vec![false; n];
+    let oriented = matches!(bvh.hulls, Hulls::Obb(_));
+    let mut boxes = if oriented {
+        huge_vec_of(n, Aabb::EMPTY)
+    } else {
+        Vec::new()
+    };
     for i in (0..n).rev() {
         let node = bvh.nodes[i];
         let (f, g) = (node.first as usize, node.first as usize + 1);
         range[i] = if node.is_leaf() {
-            (node.first, node.first + node.count)
+            let (s, e) = (node.first, node.first + node.count);
+            if oriented {
+                let tris = bvh.triangles.get(s as usize..e as usize).unwrap_or(&[]);
+                boxes[i] = Aabb::from_points(tris.iter().flatten());
+            }
+            (s, e)
         } else if f > i && g < n && range[f].1 == range[g].0 {
+            if oriented {
+                boxes[i] = boxes[f].union(&boxes[g]);
+            }
             (range[f].0, range[g].1)
         } else {
             return Err(format!(
@@ -60,7 +77,7 @@ fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> Result<LeafChoic
     if range.first() != Some(&(0, bvh.triangles.len() as u32)) {
         return Err("wide hierarchy: the root does not hold every stored triangle".into());
     }
-    Ok((range, leaf))
+    Ok((range, leaf, boxes))
 }
 
 /// What a wide node is made of, before fitting: its binary node and its children's.
@@ -113,7 +130,7 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         .into_par_iter()
         .map(|i| bvh.hulls.surface_area(i))
         .collect_into_vec(&mut areas);
-    let (ranges, leaf) = leaf_choice(bvh, &areas, opts)?;
+    let (ranges, leaf, boxes) = leaf_choice(bvh, &areas, opts)?;
     let area = |i: u32| areas[i as usize];
 
     // Topology, root first; a root that is a leaf becomes a node with one leaf child.
@@ -187,7 +204,7 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     let (blocks, prim_ids): (Vec<TriBlock>, Vec<[u32; LANES]>) =
         block_src.par_iter().map(fill).unzip();
     let origin = bvh.bounds.center();
-    let nodes = fit_nodes(bvh, origin, plans, &ranges, opts.rotation_cost);
+    let nodes = fit_nodes(bvh, origin, plans, &ranges, &boxes, opts.rotation_cost);
     Ok(WideBvh {
         rotated: nodes.iter().any(|n| !n.is_axis_aligned()),
         nodes,
@@ -307,12 +324,14 @@ fn choose_frames(
 }
 
 /// The wide nodes of `plans`, centred on `origin`: each child's box fitted exactly to its
-/// triangles in its node's frame.
+/// triangles in its node's frame. `boxes` (oriented hierarchies) are the binary nodes'
+/// exact axis aligned boxes.
 fn fit_nodes(
     bvh: &Bvh,
     origin: Vec3,
     plans: Vec<Plan>,
     ranges: &[(u32, u32)],
+    boxes: &[Aabb],
     rotation_cost: f32,
 ) -> Vec<WideNode> {
     let frames = choose_frames(bvh, origin, &plans, ranges, rotation_cost);
@@ -326,18 +345,20 @@ fn fit_nodes(
         .zip(frames.par_iter())
         .map(|(p, rot)| {
             let kids = &p.kids[..p.len];
+            // In the identity frame, a box's frame coordinates are p − origin, which f64
+            // holds exactly: the exact axis aligned box, shifted, is the exact fit.
+            let shifted = |bx: &Aabb| {
+                (
+                    bx.min.as_dvec3() - origin.as_dvec3(),
+                    bx.max.as_dvec3() - origin.as_dvec3(),
+                )
+            };
             let bounds: Vec<(DVec3, DVec3)> = match &bvh.hulls {
                 // Axis aligned hierarchies: the children's own boxes, exact already.
-                Hulls::Aabb(h) => kids
-                    .iter()
-                    .map(|&k| {
-                        let bx = &h[k as usize];
-                        (
-                            bx.min.as_dvec3() - origin.as_dvec3(),
-                            bx.max.as_dvec3() - origin.as_dvec3(),
-                        )
-                    })
-                    .collect(),
+                Hulls::Aabb(h) => kids.iter().map(|&k| shifted(&h[k as usize])).collect(),
+                Hulls::Obb(_) if *rot == IDENTITY => {
+                    kids.iter().map(|&k| shifted(&boxes[k as usize])).collect()
+                }
                 Hulls::Obb(_) => kids.iter().map(|&k| scan(rot, origin, sub(k))).collect(),
             };
             let mut node = WideNode {
