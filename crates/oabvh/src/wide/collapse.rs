@@ -307,7 +307,16 @@ fn choose_frames(
                     })
                     .sum()
             };
-            let costs: Vec<f64> = frames.iter().map(cost).collect();
+            // Children often share a frame (the identity, mostly): each distinct frame is
+            // costed once.
+            let mut costs: Vec<f64> = Vec::with_capacity(frames.len());
+            for (i, f) in frames.iter().enumerate() {
+                let c = match frames[..i].iter().position(|g| g == f) {
+                    Some(j) => costs[j],
+                    None => cost(f),
+                };
+                costs.push(c);
+            }
             let best = (0..frames.len())
                 .min_by(|&a, &b| costs[a].total_cmp(&costs[b]))
                 .unwrap_or(1);
