@@ -60,6 +60,10 @@ pub(crate) fn cluster<F: Fitter>(
         .enumerate()
         .for_each(|(c, piece)| {
             for k in 0..chunk_lens[c] {
+                // Triangles are read in Morton order, out of memory order.
+                if let Some(&t) = order.get(c * CHUNK + k + 16) {
+                    crate::memory::prefetch(&tris[t as usize]);
+                }
                 let (lo, hi) = f
                     .corners(&f.leaf_shape(&tris[order[c * CHUNK + k] as usize]))
                     .expect("box shapes have corners");
@@ -91,11 +95,15 @@ pub(crate) fn cluster<F: Fitter>(
         let counts: Vec<(usize, usize)> = (0..chunks)
             .into_par_iter()
             .map(|c| {
-                (c * CHUNK..((c + 1) * CHUNK).min(m)).fold((0, 0), |(k, p), i| match fate(nn, i) {
-                    Fate::Stays => (k + 1, p),
-                    Fate::Merges(_) => (k + 1, p + 1),
-                    Fate::Absorbed => (k, p),
-                })
+                // Counted without branches: the fates are as good as random.
+                let (mut absorbed, mut pairs) = (0, 0);
+                for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
+                    let j = nn[i] as usize;
+                    let mutual = nn[j] as usize == i;
+                    pairs += (mutual & (i < j)) as usize;
+                    absorbed += (mutual & (i > j)) as usize;
+                }
+                (((c + 1) * CHUNK).min(m) - c * CHUNK - absorbed, pairs)
             })
             .collect();
         let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
