@@ -11,7 +11,7 @@
 use super::fit::{Child, Fitter};
 use super::tree::BuildTree;
 use super::BuildOptions;
-use crate::memory::{huge_vec, huge_vec_of};
+use crate::memory::huge_vec;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::ops::Range;
@@ -286,9 +286,12 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
     let mut slot_id = order;
     let mut slot: Vec<u32> = (0..n as u32).collect();
     let mut next_slot = vec![0u32; n];
-    let mut merged = huge_vec_of(n / 2, F::Shape::default());
-    let mut new_children = huge_vec_of(n / 2, [0u32; 2]);
-    let mut new_hulls = huge_vec_of(n / 2, F::Hull::default());
+    // A round's merged shapes, children and hulls before they move to their places;
+    // grown to the most merges a round has made (about a fifth of the clusters), not
+    // filled for the most it could (half), which would touch many more fresh pages.
+    let mut merged: Vec<F::Shape> = huge_vec(n / 2);
+    let mut new_children: Vec<[u32; 2]> = huge_vec(n / 2);
+    let mut new_hulls: Vec<F::Hull> = huge_vec(n / 2);
     while slot.len() > 1 {
         let m = slot.len();
         let nn = nearest(f, &shapes, &slot, search);
@@ -307,6 +310,11 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
         let merges: usize = counts.iter().map(|c| c.1).sum();
         debug_assert!(merges > 0, "the cheapest pair is always mutual");
         let first_new = (n + children.len()) as u32;
+        if merged.len() < merges {
+            merged.resize(merges, F::Shape::default());
+            new_children.resize(merges, [0; 2]);
+            new_hulls.resize(merges, F::Hull::default());
+        }
         let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
         let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
         // First the merged shapes and hulls (reading shapes), then their scatter into
