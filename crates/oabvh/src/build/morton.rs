@@ -42,7 +42,7 @@ pub(crate) fn sorted_order(points: &[Vec3]) -> Vec<u32> {
             .enumerate()
             .map(|(i, &p)| (code(p, &bounds) >> 21) << 22 | i as u64)
             .collect();
-        radix_sort_codes(&mut keys);
+        bucket_sort_keys(&mut keys);
         return keys
             .into_iter()
             .map(|k| (k & ((1 << 22) - 1)) as u32)
@@ -57,43 +57,60 @@ pub(crate) fn sorted_order(points: &[Vec3]) -> Vec<u32> {
     keyed.into_iter().map(|(_, i)| i).collect()
 }
 
-/// Bits per radix pass: four passes cover the 42 code bits, and a pass's 2,048 counters
-/// stay in the L1 cache.
-const RADIX_BITS: u32 = 11;
+/// Bits of the first (most significant) digit: 2,048 buckets, whose counters stay in the
+/// L1 cache.
+const TOP_BITS: u32 = 11;
 
-/// Sorts keys `code << 22 | index` whose indices arrive in increasing order: a stable
-/// least-significant-digit radix sort of the 42 code bits alone leaves equal codes in
-/// index order, so the result equals a full sort of the keys. On dragon's 871,414 keys
-/// the whole Morton step takes ~30 ms instead of ~40 with rayon's parallel sort on two
-/// threads.
-fn radix_sort_codes(keys: &mut Vec<u64>) {
-    const PASSES: usize = 42usize.div_ceil(RADIX_BITS as usize);
-    const BUCKETS: usize = 1 << RADIX_BITS;
-    let digit =
-        |k: u64, pass: usize| ((k >> (22 + RADIX_BITS as usize * pass)) as usize) & (BUCKETS - 1);
-    // All passes' histograms in one read.
-    let mut counts = vec![[0usize; BUCKETS]; PASSES];
-    for &k in keys.iter() {
-        for (pass, c) in counts.iter_mut().enumerate() {
-            c[digit(k, pass)] += 1;
-        }
-    }
-    let mut other = vec![0u64; keys.len()];
-    for (pass, c) in counts.iter_mut().enumerate() {
-        if c.contains(&keys.len()) {
-            continue; // every key has the same digit: the pass would not move anything
-        }
-        let mut at = 0;
-        for n in c.iter_mut() {
-            (*n, at) = (at, at + *n);
-        }
-        for &k in keys.iter() {
-            let d = digit(k, pass);
-            other[c[d]] = k;
-            c[d] += 1;
-        }
-        std::mem::swap(keys, &mut other);
-    }
+/// Keys per parallel task of the bucketing pass.
+const SORT_CHUNK: usize = 1 << 16;
+
+/// Sorts keys `code << 22 | index` (42 code bits, distinct indices): a parallel
+/// bucketing by the code's top 11 bits, then each bucket (a few hundred keys, in cache)
+/// sorted on its own, in parallel. The keys are distinct, so the result is the full sort,
+/// whatever the thread count. On dragon's 871,414 keys the sort takes ~10 ms instead of ~30 for the
+/// sequential radix sort of the code bits (four 11-bit passes).
+fn bucket_sort_keys(keys: &mut Vec<u64>) {
+    const BUCKETS: usize = 1 << TOP_BITS;
+    let digit = |k: u64| (k >> (22 + 42 - TOP_BITS)) as usize & (BUCKETS - 1);
+    // Each chunk bucketed on its own (a counting sort, stable), with its bucket starts.
+    let chunks: Vec<(Vec<u64>, Vec<usize>)> = keys
+        .par_chunks(SORT_CHUNK)
+        .map(|chunk| {
+            let mut start = vec![0usize; BUCKETS + 1];
+            for &k in chunk {
+                start[digit(k) + 1] += 1;
+            }
+            for b in 0..BUCKETS {
+                start[b + 1] += start[b];
+            }
+            let mut at = start.clone();
+            let mut local = vec![0u64; chunk.len()];
+            for &k in chunk {
+                let d = digit(k);
+                local[at[d]] = k;
+                at[d] += 1;
+            }
+            (local, start)
+        })
+        .collect();
+    let sizes: Vec<usize> = (0..BUCKETS)
+        .map(|b| chunks.iter().map(|(_, s)| s[b + 1] - s[b]).sum())
+        .collect();
+    // Bucket by bucket: the chunks' shares in chunk order, then sorted in cache.
+    let mut out = crate::memory::huge_vec_of(keys.len(), 0u64);
+    crate::build::cluster::split_lengths(&mut out[..], &sizes)
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(b, bucket)| {
+            let mut at = 0;
+            for (local, start) in &chunks {
+                let part = &local[start[b]..start[b + 1]];
+                bucket[at..at + part.len()].copy_from_slice(part);
+                at += part.len();
+            }
+            bucket.sort_unstable();
+        });
+    *keys = out;
 }
 
 #[cfg(test)]
@@ -128,11 +145,11 @@ mod tests {
             .all(|w| code(pts[w[0] as usize], &b) >> 21 <= code(pts[w[1] as usize], &b) >> 21));
     }
 
-    /// The radix sort equals a comparison sort of the packed keys, ties (equal codes,
+    /// The bucket sort equals a comparison sort of the packed keys, ties (equal codes,
     /// frequent here) included, and for codes that differ only in high or only in low
     /// digits.
     #[test]
-    fn radix_sort_equals_full_sort() {
+    fn bucket_sort_equals_full_sort() {
         let mut rng = crate::rng::Rng::new(11);
         for bits in [3u32, 12, 30, 42] {
             let mut keys: Vec<u64> = (0..50_000u64)
@@ -144,7 +161,7 @@ mod tests {
                 .collect();
             let mut want = keys.clone();
             want.sort_unstable();
-            radix_sort_codes(&mut keys);
+            bucket_sort_keys(&mut keys);
             assert_eq!(keys, want, "{bits} code bits");
         }
     }
