@@ -86,10 +86,8 @@ impl<S> Shapes<'_, S> {
 }
 
 /// For i in `rows` (lo = rows.start) and each of its r right neighbours j (of m
-/// clusters in all), computes cost(i, j) once and offers it to both: `cost[i − lo]` and
-/// `cost[j − lo]` keep the least tie-hashed cost bits seen, `pos` its partner. Every
-/// slot is offered positions in increasing order (first from the rows before it, then
-/// from its own row), so keeping the first of equal costs keeps the lower position.
+/// clusters in all), computes cost(i, j) once and offers it to both: `best[i − lo]` and
+/// `best[j − lo]` keep the least [`key`] seen.
 #[inline(always)]
 fn best_pairs_portable<F: Fitter>(
     f: &F,
@@ -97,25 +95,21 @@ fn best_pairs_portable<F: Fitter>(
     m: usize,
     rows: Range<usize>,
     r: usize,
-    cost: &mut [u32],
-    pos: &mut [u32],
+    best: &mut [u64],
 ) {
     let lo = rows.start;
     for i in rows {
         let top = (i + r).min(m - 1);
         shapes.prefetch(i + r + PREFETCH_ROWS);
         let a = shapes.get(i);
-        let (mut ci, mut pi) = (cost[i - lo], pos[i - lo]);
+        let mut bi = best[i - lo];
         for j in i + 1..=top {
-            let c = tie_broken(f.merged_cost(a, shapes.get(j)), i, j).to_bits();
-            if c < ci {
-                (ci, pi) = (c, j as u32);
-            }
-            if c < cost[j - lo] {
-                (cost[j - lo], pos[j - lo]) = (c, i as u32);
-            }
+            let c = tie_broken(f.merged_cost(a, shapes.get(j)), i, j);
+            bi = bi.min(key(c, j));
+            let bj = &mut best[j - lo];
+            *bj = (*bj).min(key(c, i));
         }
-        (cost[i - lo], pos[i - lo]) = (ci, pi);
+        best[i - lo] = bi;
     }
 }
 
@@ -129,10 +123,9 @@ fn best_pairs_avx2<F: Fitter>(
     m: usize,
     rows: Range<usize>,
     r: usize,
-    cost: &mut [u32],
-    pos: &mut [u32],
+    best: &mut [u64],
 ) {
-    best_pairs_portable(f, shapes, m, rows, r, cost, pos)
+    best_pairs_portable(f, shapes, m, rows, r, best)
 }
 
 /// The search's hot loop, with the widest instructions this CPU has.
@@ -142,15 +135,14 @@ fn best_pairs<F: Fitter>(
     m: usize,
     rows: Range<usize>,
     r: usize,
-    cost: &mut [u32],
-    pos: &mut [u32],
+    best: &mut [u64],
 ) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
         // SAFETY: the CPU was just checked to support the features the function uses.
-        return unsafe { best_pairs_avx2(f, shapes, m, rows, r, cost, pos) };
+        return unsafe { best_pairs_avx2(f, shapes, m, rows, r, best) };
     }
-    best_pairs_portable(f, shapes, m, rows, r, cost, pos)
+    best_pairs_portable(f, shapes, m, rows, r, best)
 }
 
 /// Nearest neighbour (by position) of every cluster; cluster `i` has shape
@@ -180,21 +172,20 @@ fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], slot: &[u32], search: Search) 
                 let lo = start.saturating_sub(r);
                 let end = start + out.len();
                 let hi = (end + r).min(m);
-                let mut cost = vec![u32::MAX; hi - lo];
-                let mut pos = vec![0u32; hi - lo];
+                let mut best = vec![u64::MAX; hi - lo];
                 // Small shapes (AABBs) are gathered once per chunk, so the r reads of
                 // each as a neighbour hit one contiguous buffer; large ones (OBB frame
                 // extents, six cache lines each) are read in place.
                 if std::mem::size_of::<F::Shape>() <= 64 {
                     let local: Vec<F::Shape> =
                         slot[lo..hi].iter().map(|&s| shapes[s as usize]).collect();
-                    let local = Shapes::Local(&local, lo);
-                    best_pairs(f, local, m, lo..end, r, &mut cost, &mut pos);
+                    best_pairs(f, Shapes::Local(&local, lo), m, lo..end, r, &mut best);
                 } else {
-                    let slots = Shapes::Slots(shapes, slot);
-                    best_pairs(f, slots, m, lo..end, r, &mut cost, &mut pos);
+                    best_pairs(f, Shapes::Slots(shapes, slot), m, lo..end, r, &mut best);
                 }
-                out.copy_from_slice(&pos[start - lo..end - lo]);
+                for (o, out_nn) in out.iter_mut().enumerate() {
+                    *out_nn = best[start + o - lo] as u32;
+                }
             });
         }
     }
