@@ -277,10 +277,8 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
     let mut slot_id = order;
     let mut slot: Vec<u32> = (0..n as u32).collect();
     let mut next_slot = vec![0u32; n];
-    // A round's merged shapes, children and hulls before they move to their places;
-    // grown to the most merges a round has made (about a fifth of the clusters), not
-    // filled for the most it could (half), which would touch many more fresh pages.
-    let mut merged: Vec<F::Shape> = huge_vec(n / 2);
+    // A round's new children and hulls, grown to the most merges a round has made (about
+    // a tenth of the clusters), not filled for the most it could (half).
     let mut new_children: Vec<[u32; 2]> = huge_vec(n / 2);
     let mut new_hulls: Vec<F::Hull> = huge_vec(n / 2);
     while slot.len() > 1 {
@@ -301,58 +299,25 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
         let merges: usize = counts.iter().map(|c| c.1).sum();
         debug_assert!(merges > 0, "the cheapest pair is always mutual");
         let first_new = (n + children.len()) as u32;
-        if merged.len() < merges {
-            merged.resize(merges, F::Shape::default());
+        if new_children.len() < merges {
             new_children.resize(merges, [0; 2]);
             new_hulls.resize(merges, F::Hull::default());
         }
         let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
         let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
-        // First the merged shapes and hulls (reading shapes), then their scatter into
-        // the slots (writing them).
-        split_lengths(&mut next_slot[..kept], &kept_lens)
-            .into_par_iter()
-            .zip(split_lengths(&mut merged[..merges], &pair_lens))
-            .zip(split_lengths(&mut new_children[..merges], &pair_lens))
-            .zip(split_lengths(&mut new_hulls[..merges], &pair_lens))
-            .enumerate()
-            .for_each(|(c, (((out_slot, out_shapes), out_children), out_hulls))| {
-                let (mut k, mut p) = (0, 0);
-                let end = ((c + 1) * CHUNK).min(m);
-                for i in c * CHUNK..end {
-                    // What a merge a few clusters on will read, through the slot map.
-                    if i + PREFETCH_ROWS < end {
-                        if let Fate::Merges(j) = fate(&nn, i + PREFETCH_ROWS) {
-                            let (si, sj) = (slot[i + PREFETCH_ROWS], slot[j]);
-                            crate::memory::prefetch(&shapes[si as usize]);
-                            crate::memory::prefetch(&shapes[sj as usize]);
-                            crate::memory::prefetch(&hulls[slot_id[si as usize] as usize]);
-                            crate::memory::prefetch(&hulls[slot_id[sj as usize] as usize]);
-                        }
-                    }
-                    match fate(&nn, i) {
-                        Fate::Stays => {
-                            out_slot[k] = slot[i];
-                            k += 1;
-                        }
-                        Fate::Merges(j) => {
-                            let (si, sj) = (slot[i] as usize, slot[j] as usize);
-                            let s = f.merge(&shapes[si], &shapes[sj]);
-                            let (a, b) = (slot_id[si], slot_id[sj]);
-                            out_hulls[p] =
-                                f.parent_hull(&s, child(&hulls, tris, a), child(&hulls, tris, b));
-                            out_children[p] = [a, b];
-                            out_shapes[p] = s;
-                            out_slot[k] = slot[i];
-                            k += 1;
-                            p += 1;
-                        }
-                        Fate::Absorbed => {}
-                    }
-                }
-            });
-        // Slots of chunk c's merges lie in [slot of its first cluster, slot of the next
-        // chunk's first), so the slot arrays split into disjoint pieces per chunk.
+        let mut pair_base = 0;
+        let starts: Vec<usize> = pair_lens
+            .iter()
+            .map(|&l| {
+                pair_base += l;
+                pair_base - l
+            })
+            .collect();
+        // Slots of chunk c's clusters lie in [slot of its first cluster, slot of the next
+        // chunk's first), so the slot arrays split into disjoint pieces per chunk, and a
+        // merge whose partner is in the same chunk reads and writes its own piece only:
+        // the merged shape replaces the lower partner's in place. A merge with a partner
+        // in the next chunk (at most r per chunk) waits for the sequential pass below.
         let bounds: Vec<usize> = (1..counts.len())
             .map(|c| slot[c * CHUNK] as usize)
             .collect();
@@ -365,29 +330,77 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
             (rest_s, rest_i, at) = (r, ri, b);
         }
         pieces.push((rest_s, rest_i, at));
-        let mut pair_base = 0;
-        let starts: Vec<usize> = pair_lens
-            .iter()
-            .map(|&l| {
-                pair_base += l;
-                pair_base - l
-            })
-            .collect();
-        pieces
+        let hulls_now = &hulls[..];
+        let across: Vec<Vec<(usize, usize, usize)>> = pieces
             .into_par_iter()
+            .zip(split_lengths(&mut next_slot[..kept], &kept_lens))
+            .zip(split_lengths(&mut new_children[..merges], &pair_lens))
+            .zip(split_lengths(&mut new_hulls[..merges], &pair_lens))
             .enumerate()
-            .for_each(|(c, (piece_s, piece_i, at))| {
-                let mut p = starts[c];
-                let chunk = c * CHUNK..((c + 1) * CHUNK).min(m);
-                for (i, &si) in slot.iter().enumerate().take(chunk.end).skip(chunk.start) {
-                    if let Fate::Merges(_) = fate(&nn, i) {
-                        let s = si as usize - at;
-                        piece_s[s] = merged[p];
-                        piece_i[s] = first_new + p as u32;
-                        p += 1;
+            .map(
+                |(c, ((((piece_s, piece_i, at), out_slot), out_children), out_hulls))| {
+                    let (mut k, mut p) = (0, 0);
+                    let end = ((c + 1) * CHUNK).min(m);
+                    let len = piece_s.len();
+                    let local = |i: usize| {
+                        let s = slot[i] as usize;
+                        (s >= at && s - at < len).then(|| s - at)
+                    };
+                    let mut waiting = Vec::new();
+                    for i in c * CHUNK..end {
+                        // What a merge a few clusters on will read.
+                        if i + PREFETCH_ROWS < end {
+                            if let Fate::Merges(j) = fate(&nn, i + PREFETCH_ROWS) {
+                                for q in [i + PREFETCH_ROWS, j] {
+                                    if let Some(s) = local(q) {
+                                        crate::memory::prefetch(&piece_s[s]);
+                                        crate::memory::prefetch(&hulls_now[piece_i[s] as usize]);
+                                    }
+                                }
+                            }
+                        }
+                        match fate(&nn, i) {
+                            Fate::Stays => {
+                                out_slot[k] = slot[i];
+                                k += 1;
+                            }
+                            Fate::Merges(j) => {
+                                let si = local(i).expect("a chunk's own slots are in its piece");
+                                if let Some(sj) = local(j) {
+                                    let s = f.merge(&piece_s[si], &piece_s[sj]);
+                                    let (a, b) = (piece_i[si], piece_i[sj]);
+                                    out_hulls[p] = f.parent_hull(
+                                        &s,
+                                        child(hulls_now, tris, a),
+                                        child(hulls_now, tris, b),
+                                    );
+                                    out_children[p] = [a, b];
+                                    piece_s[si] = s;
+                                    piece_i[si] = first_new + (starts[c] + p) as u32;
+                                } else {
+                                    waiting.push((i, j, starts[c] + p));
+                                }
+                                out_slot[k] = slot[i];
+                                k += 1;
+                                p += 1;
+                            }
+                            Fate::Absorbed => {}
+                        }
                     }
-                }
-            });
+                    waiting
+                },
+            )
+            .collect();
+        // Merges across chunks: their slots were left untouched by the parallel pass.
+        for (i, j, p) in across.into_iter().flatten() {
+            let (si, sj) = (slot[i] as usize, slot[j] as usize);
+            let s = f.merge(&shapes[si], &shapes[sj]);
+            let (a, b) = (slot_id[si], slot_id[sj]);
+            new_hulls[p] = f.parent_hull(&s, child(&hulls, tris, a), child(&hulls, tris, b));
+            new_children[p] = [a, b];
+            shapes[si] = s;
+            slot_id[si] = first_new + p as u32;
+        }
         children.extend_from_slice(&new_children[..merges]);
         hulls.extend_from_slice(&new_hulls[..merges]);
         std::mem::swap(&mut slot, &mut next_slot);
