@@ -347,7 +347,7 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
                         (s >= at && s - at < len).then(|| s - at)
                     };
                     let mut waiting = Vec::new();
-                    for i in c * CHUNK..end {
+                    for (i, &own) in slot.iter().enumerate().take(end).skip(c * CHUNK) {
                         // What a merge a few clusters on will read.
                         if i + PREFETCH_ROWS < end {
                             if let Fate::Merges(j) = fate(&nn, i + PREFETCH_ROWS) {
@@ -361,7 +361,7 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
                         }
                         match fate(&nn, i) {
                             Fate::Stays => {
-                                out_slot[k] = slot[i];
+                                out_slot[k] = own;
                                 k += 1;
                             }
                             Fate::Merges(j) => {
@@ -380,7 +380,7 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
                                 } else {
                                     waiting.push((i, j, starts[c] + p));
                                 }
-                                out_slot[k] = slot[i];
+                                out_slot[k] = own;
                                 k += 1;
                                 p += 1;
                             }
