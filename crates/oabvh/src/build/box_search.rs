@@ -3,7 +3,7 @@
 //! The generic search ([`super::cluster`]) scores each pair once and offers its cost to
 //! both clusters, one pair at a time. For boxes the pair cost is a dozen instructions, so
 //! the loop's bookkeeping dominates; here a cluster's merged boxes with its next eight
-//! neighbours are computed in one register per coordinate, from the window's boxes laid
+//! neighbours are computed in one register per coordinate, from the clusters' boxes laid
 //! out as six coordinate columns, and the eight running bests of those neighbours stay in
 //! a register that moves on by one lane per cluster (no store is reloaded). The answers
 //! are the generic search's, bit for bit: the same cost expression in the same order, the
