@@ -201,8 +201,13 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         }
         (block, prims)
     };
-    let (blocks, prim_ids): (Vec<TriBlock>, Vec<[u32; LANES]>) =
-        block_src.par_iter().map(fill).unzip();
+    // The outputs are tens of megabytes on large meshes: huge pages where they can be.
+    let mut blocks: Vec<TriBlock> = huge_vec(block_src.len());
+    let mut prim_ids: Vec<[u32; LANES]> = huge_vec(block_src.len());
+    block_src
+        .par_iter()
+        .map(fill)
+        .unzip_into_vecs(&mut blocks, &mut prim_ids);
     let origin = bvh.bounds.center();
     let nodes = fit_nodes(bvh, origin, plans, &ranges, &boxes, opts.rotation_cost);
     Ok(WideBvh {
@@ -349,6 +354,7 @@ fn fit_nodes(
         let (s, e) = ranges[b as usize];
         &tris[s as usize..e as usize]
     };
+    let mut nodes = huge_vec(plans.len());
     plans
         .par_iter()
         .zip(frames.par_iter())
@@ -391,7 +397,8 @@ fn fit_nodes(
             }
             node
         })
-        .collect()
+        .collect_into_vec(&mut nodes);
+    nodes
 }
 
 /// The largest f32 ≤ x.
