@@ -29,7 +29,7 @@ pub(crate) fn prefetch<T>(r: &T) {
 }
 
 /// Arrays smaller than this keep ordinary pages.
-const HUGE_MIN_BYTES: usize = 8 << 20;
+const HUGE_MIN_BYTES: usize = 2 << 20;
 
 /// The huge page size the advice is aligned to.
 const HUGE_PAGE: usize = 2 << 20;

@@ -76,8 +76,8 @@ pub(crate) fn cluster<F: Fitter>(
     let mut next = BoxColumns::new(n);
     // Node id of the cluster at each position.
     let mut ids = order;
-    let mut next_ids = vec![0u32; n];
-    let mut nn = vec![0u32; n];
+    let mut next_ids = huge_vec_of(n, 0u32);
+    let mut nn = huge_vec_of(n, 0u32);
     let mut made = 0;
     let mut m = n;
     while m > 1 {

@@ -11,7 +11,7 @@
 use super::fit::{Child, Fitter};
 use super::tree::BuildTree;
 use super::BuildOptions;
-use crate::memory::huge_vec;
+use crate::memory::{huge_vec, huge_vec_of};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::ops::Range;
@@ -276,7 +276,7 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
     // Node id of the cluster in each slot.
     let mut slot_id = order;
     let mut slot: Vec<u32> = (0..n as u32).collect();
-    let mut next_slot = vec![0u32; n];
+    let mut next_slot = huge_vec_of(n, 0u32);
     // A round's new children and hulls, grown to the most merges a round has made (about
     // a tenth of the clusters), not filled for the most it could (half).
     let mut new_children: Vec<[u32; 2]> = huge_vec(n / 2);

@@ -37,16 +37,18 @@ pub(crate) fn code(p: Vec3, bounds: &Aabb) -> u64 {
 pub(crate) fn sorted_order(points: &[Vec3]) -> Vec<u32> {
     let bounds = Aabb::from_points(points);
     if points.len() <= 1 << 22 {
-        let mut keys: Vec<u64> = points
+        let mut keys: Vec<u64> = crate::memory::huge_vec(points.len());
+        points
             .par_iter()
             .enumerate()
             .map(|(i, &p)| (code(p, &bounds) >> 21) << 22 | i as u64)
-            .collect();
+            .collect_into_vec(&mut keys);
         bucket_sort_keys(&mut keys);
-        return keys
-            .into_iter()
-            .map(|k| (k & ((1 << 22) - 1)) as u32)
-            .collect();
+        let mut order = crate::memory::huge_vec(keys.len());
+        keys.par_iter()
+            .map(|&k| (k & ((1 << 22) - 1)) as u32)
+            .collect_into_vec(&mut order);
+        return order;
     }
     let mut keyed: Vec<(u64, u32)> = points
         .par_iter()

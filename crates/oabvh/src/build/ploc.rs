@@ -14,10 +14,10 @@ pub(crate) fn build<F: Fitter>(
     tris: &[[Vec3; 3]],
     opts: &BuildOptions,
 ) -> BuildTree<F::Hull> {
-    let centroids: Vec<Vec3> = tris
-        .par_iter()
+    let mut centroids: Vec<Vec3> = crate::memory::huge_vec(tris.len());
+    tris.par_iter()
         .map(|t| (t[0] + t[1] + t[2]) / 3.0)
-        .collect();
+        .collect_into_vec(&mut centroids);
     let order = super::morton::sorted_order(&centroids);
     cluster(
         f,

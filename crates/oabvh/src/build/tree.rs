@@ -46,7 +46,7 @@ impl<H: Hull> BuildTree<H> {
     /// Node count of every subtree, by id.
     fn sizes(&self) -> Vec<u32> {
         let n = self.n;
-        let mut size = vec![1u32; n + self.children.len()];
+        let mut size = crate::memory::huge_vec_of(n + self.children.len(), 1u32);
         let mut visit = |i: usize| {
             let [l, r] = self.children[i];
             size[n + i] = 1 + size[l as usize] + size[r as usize];
