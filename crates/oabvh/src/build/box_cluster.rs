@@ -7,11 +7,11 @@
 //! there).
 
 use super::box_search::{self, BoxColumns};
-use super::cluster::{child, fate, split_lengths, Fate, CHUNK};
+use super::cluster::{child, chunk_counts, fate, leaf_hulls, split_lengths, Fate, CHUNK};
 use super::fit::Fitter;
 use super::tree::BuildTree;
 use super::BuildOptions;
-use crate::memory::{huge_vec, huge_vec_of};
+use crate::memory::huge_vec_of;
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -45,10 +45,7 @@ pub(crate) fn cluster<F: Fitter>(
     opts: &BuildOptions,
 ) -> BuildTree<F::Hull> {
     let n = tris.len();
-    let mut hulls: Vec<F::Hull> = huge_vec(2 * n - 1);
-    tris.par_iter()
-        .map(|t| f.leaf_hull(t))
-        .collect_into_vec(&mut hulls);
+    let mut hulls = leaf_hulls(f, tris);
     hulls.resize(2 * n - 1, F::Hull::default());
     let mut children: Vec<[u32; 2]> = huge_vec_of(n - 1, [0; 2]);
     let mut cols = BoxColumns::new(n);
@@ -91,21 +88,7 @@ pub(crate) fn cluster<F: Fitter>(
                 box_search::nearest_in_window(&cols, rows, start, m, r, out);
             });
         let nn = &nn[..m];
-        let chunks = m.div_ceil(CHUNK);
-        let counts: Vec<(usize, usize)> = (0..chunks)
-            .into_par_iter()
-            .map(|c| {
-                // Counted without branches: the fates are as good as random.
-                let (mut absorbed, mut pairs) = (0, 0);
-                for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
-                    let j = nn[i] as usize;
-                    let mutual = nn[j] as usize == i;
-                    pairs += (mutual & (i < j)) as usize;
-                    absorbed += (mutual & (i > j)) as usize;
-                }
-                (((c + 1) * CHUNK).min(m) - c * CHUNK - absorbed, pairs)
-            })
-            .collect();
+        let counts = chunk_counts(nn);
         let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
         let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
         let kept: usize = kept_lens.iter().sum();

@@ -221,6 +221,36 @@ pub(crate) fn fate(nn: &[u32], i: usize) -> Fate {
     }
 }
 
+/// Per chunk of [`CHUNK`] clusters: how many it keeps (those that stay or merge) and how
+/// many merges it makes, so every chunk knows where it writes. Counted without branches:
+/// the fates are as good as random.
+pub(crate) fn chunk_counts(nn: &[u32]) -> Vec<(usize, usize)> {
+    let m = nn.len();
+    (0..m.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let chunk = c * CHUNK..((c + 1) * CHUNK).min(m);
+            let (mut absorbed, mut pairs) = (0, 0);
+            for i in chunk.clone() {
+                let j = nn[i] as usize;
+                let mutual = nn[j] as usize == i;
+                pairs += (mutual & (i < j)) as usize;
+                absorbed += (mutual & (i > j)) as usize;
+            }
+            (chunk.len() - absorbed, pairs)
+        })
+        .collect()
+}
+
+/// Every triangle's leaf hull, in room for all `2n − 1` nodes' hulls.
+pub(crate) fn leaf_hulls<F: Fitter>(f: &F, tris: &[[Vec3; 3]]) -> Vec<F::Hull> {
+    let mut hulls = huge_vec(2 * tris.len() - 1);
+    tris.par_iter()
+        .map(|t| f.leaf_hull(t))
+        .collect_into_vec(&mut hulls);
+    hulls
+}
+
 /// Splits `v` into consecutive pieces of the given lengths.
 pub(crate) fn split_lengths<'a, T>(mut v: &'a mut [T], lens: &[usize]) -> Vec<&'a mut [T]> {
     let mut out = Vec::with_capacity(lens.len());
@@ -263,10 +293,7 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
     opts: &BuildOptions,
 ) -> BuildTree<F::Hull> {
     let n = tris.len();
-    let mut hulls: Vec<F::Hull> = huge_vec(2 * n - 1);
-    tris.par_iter()
-        .map(|t| f.leaf_hull(t))
-        .collect_into_vec(&mut hulls);
+    let mut hulls = leaf_hulls(f, tris);
     let mut children: Vec<[u32; 2]> = huge_vec(n.saturating_sub(1));
     let mut shapes: Vec<F::Shape> = huge_vec(n);
     order
@@ -284,17 +311,7 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
     while slot.len() > 1 {
         let m = slot.len();
         let nn = nearest(f, &shapes, &slot, search);
-        // Per chunk: clusters kept and merges made, so every chunk knows where it writes.
-        let counts: Vec<(usize, usize)> = (0..m.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                (c * CHUNK..((c + 1) * CHUNK).min(m)).fold((0, 0), |(k, p), i| match fate(&nn, i) {
-                    Fate::Stays => (k + 1, p),
-                    Fate::Merges(_) => (k + 1, p + 1),
-                    Fate::Absorbed => (k, p),
-                })
-            })
-            .collect();
+        let counts = chunk_counts(&nn);
         let kept: usize = counts.iter().map(|c| c.0).sum();
         let merges: usize = counts.iter().map(|c| c.1).sum();
         debug_assert!(merges > 0, "the cheapest pair is always mutual");
