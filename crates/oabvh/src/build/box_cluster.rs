@@ -126,11 +126,13 @@ pub(crate) fn cluster<F: Fitter>(
                                 (lo, hi, ids[i])
                             }
                             Fate::Merges(j) => {
-                                let ((lo_i, hi_i), (lo_j, hi_j)) = (cols.get(i), cols.get(j));
-                                let lo = std::array::from_fn(|a| lo_i[a].min(lo_j[a]));
-                                let hi = std::array::from_fn(|a| hi_i[a].max(hi_j[a]));
-                                let s =
-                                    f.box_with_corners(lo, hi).expect("box shapes have corners");
+                                let shape = |k: usize| {
+                                    let (lo, hi) = cols.get(k);
+                                    f.box_with_corners(lo, hi).expect("box shapes have corners")
+                                };
+                                // The fitter's own merge, so boxes merge one way only.
+                                let s = f.merge(&shape(i), &shape(j));
+                                let (lo, hi) = f.corners(&s).expect("box shapes have corners");
                                 let (a, b) = (ids[i], ids[j]);
                                 out_hulls[p] = f.parent_hull(
                                     &s,
