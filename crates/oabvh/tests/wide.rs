@@ -60,6 +60,8 @@ fn every_collapse_setting_is_exact() {
                         mesh.name
                     );
                     assert_eq!(w.occluded(r), want.is_some());
+                    // The uncounted path (compiled without the counters) agrees too.
+                    assert_eq!(w.intersect(r), *want, "uncounted, ray {i}");
                 }
                 assert_eq!(c.rays, rays.len() as u64);
                 assert!(c.node_tests >= c.rays && c.tri_tests > 0);
@@ -111,6 +113,35 @@ fn validation_catches_a_shrunk_box() {
         let e = w.validate().unwrap_err();
         assert!(e.contains("wide node 3: child 0's box"), "{e}");
     }
+}
+
+/// The AVX2 node test skips a node's unused lanes by their NaN planes alone, so
+/// validation refuses a node whose unused lane holds a box; and a ray that would hit such
+/// a box (had it been a child) is still answered right by the valid hierarchy.
+#[test]
+fn validation_catches_a_box_in_an_unused_lane() {
+    let mesh = repo_mesh("teapot.obj");
+    let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Aabb)).unwrap();
+    let mut w = WideBvh::from_bvh(&bvh).unwrap();
+    w.validate().unwrap();
+    let (i, n) = w
+        .nodes
+        .iter()
+        .enumerate()
+        .find(|(_, n)| n.len < oabvh::wide::WIDTH as u32)
+        .expect("some node has fewer than eight children");
+    let lane = n.len as usize;
+    for p in 0..6 {
+        assert!(n.plane(p, lane).is_nan(), "node {i} lane {lane} plane {p}");
+    }
+    for p in 0..6 {
+        w.nodes[i].set_plane(p, lane, 0.0);
+    }
+    let e = w.validate().unwrap_err();
+    assert!(
+        e.contains(&format!("wide node {i}: unused lane {lane}")),
+        "{e}"
+    );
 }
 
 /// Validation checks the triangle blocks too: a triangle number lost from its lane, or

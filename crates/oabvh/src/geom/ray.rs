@@ -73,6 +73,7 @@ pub struct PreparedRay {
 
 impl PreparedRay {
     /// Precomputes the ray's constants.
+    #[inline]
     pub fn new(ray: &Ray) -> Self {
         // On arrays rather than through glam's per-component index, which branches.
         let d = ray.dir.to_array();
@@ -116,15 +117,26 @@ impl PreparedRay {
     /// geometry; the triangle test may thus accept a point that far outside its triangle.
     /// Widening every slab by 32ε·(|o − c|₁ + 3|h|₁), c and h the centre and half extent
     /// of the scene's bounding box, bounds both for every point of the scene.
+    #[inline]
     pub fn padded_for(mut self, scene: &super::Aabb) -> Self {
-        let c = scene.center();
-        let h = scene.extent() * 0.5;
-        let pad = 32.0
-            * super::EPS
-            * ((self.ray.origin - c).abs().element_sum() + 3.0 * h.abs().element_sum());
+        let reach = (self.ray.origin - scene.center()).abs().element_sum();
+        self.set_pad(pad_for(reach, scene));
+        self
+    }
+
+    /// Sets the padding (see [`PreparedRay::padded_for`]) in place.
+    #[inline(always)]
+    pub(crate) fn set_pad(&mut self, pad: f32) {
         self.pad = pad;
         self.origin_lo = self.ray.origin + Vec3::splat(pad);
         self.origin_hi = self.ray.origin - Vec3::splat(pad);
-        self
     }
+}
+
+/// The padding of [`PreparedRay::padded_for`] for a ray whose origin lies `reach` = |o − c|₁
+/// from the centre c of `scene`: 32ε·(|o − c|₁ + 3|h|₁).
+#[inline(always)]
+pub(crate) fn pad_for(reach: f32, scene: &super::Aabb) -> f32 {
+    let h = scene.extent() * 0.5;
+    32.0 * super::EPS * (reach + 3.0 * h.abs().element_sum())
 }

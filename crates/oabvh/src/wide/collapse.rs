@@ -389,10 +389,11 @@ fn fit_nodes(
                 }
                 node.child[k] = p.refs[k];
             }
-            // Unused lanes: a point box far away (the lane mask excludes them anyway).
+            // Unused lanes: NaN planes, which the AVX2 test never reports as hit (see
+            // `WideNode::planes`).
             for k in p.len..WIDTH {
                 for p in 0..6 {
-                    node.set_plane(p, k, f32::MAX);
+                    node.set_plane(p, k, f32::NAN);
                 }
             }
             node

@@ -80,7 +80,9 @@ pub const MAX_LEAF: u32 = 16;
 #[repr(C, align(32))]
 pub struct WideNode {
     /// Lower bounds on x, y, z then upper bounds on x, y, z, one lane per child, in groups
-    /// of four lanes (one SSE register each); [`WideNode::plane`] reads one.
+    /// of four lanes (one SSE register each); [`WideNode::plane`] reads one. Lanes beyond
+    /// [`WideNode::len`] hold NaN: the AVX2 traversal relies on it to skip them without a
+    /// lane mask ([`WideBvh::validate`] checks it).
     pub planes: [[[f32; 4]; GROUPS]; 6],
     /// Columns of the world→frame rotation (the identity in axis aligned hierarchies):
     /// the traversal rotates the ray as `cols[0]·o.x + cols[1]·o.y + cols[2]·o.z`, three
@@ -275,6 +277,13 @@ impl WideBvh {
             let n = &self.nodes[i as usize];
             if n.len == 0 || n.len > WIDTH as u32 {
                 return Err(format!("wide node {i}: {} children", n.len));
+            }
+            if let Some(lane) =
+                (n.len as usize..WIDTH).find(|&l| (0..6).any(|p| !n.plane(p, l).is_nan()))
+            {
+                return Err(format!(
+                    "wide node {i}: unused lane {lane} holds a box, not NaN"
+                ));
             }
             for lane in 0..n.len as usize {
                 let mut sub = path.clone();

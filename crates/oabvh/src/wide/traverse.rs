@@ -14,6 +14,7 @@
 use super::blocks::lanes_of;
 use super::lanes::F4;
 use super::{decode, WideBvh, WideNode, GROUPS, LANES, LEAF, WIDTH};
+use crate::geom::pad_for;
 use crate::geom::{Hit, PreparedRay, Ray};
 use crate::traverse::{Closest, Counters, Stack};
 use glam::Vec3A;
@@ -157,7 +158,10 @@ fn test_node_avx<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32
         _mm256_storeu_ps(dist.as_mut_ptr(), near);
         _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32
     };
-    (mask & ((1u32 << n.len) - 1), dist)
+    // No lane mask: lanes beyond `len` hold NaN planes, and NaN reaches `near` and `far`
+    // (min and max return their second operand, the slab distance, when either is NaN),
+    // so the ordered comparison fails there.
+    (mask, dist)
 }
 
 /// What the traversal needs of its stack. `push` gives `None` when the stack is full,
@@ -371,7 +375,13 @@ const FMA_REACH: f32 = 1e8;
 
 /// One ray's traversal with stack `S`; `None` if `S` filled up (nothing is counted then).
 #[inline(always)]
-fn traverse<S: WideStack, const ROTATE: bool, const ANY: bool, const AVX: bool>(
+fn traverse<
+    S: WideStack,
+    const ROTATE: bool,
+    const ANY: bool,
+    const AVX: bool,
+    const COUNT: bool,
+>(
     w: &WideBvh,
     r: &PreparedRay,
     out: &mut Counters,
@@ -409,7 +419,9 @@ fn traverse<S: WideStack, const ROTATE: bool, const ANY: bool, const AVX: bool>(
         // push the farther, more push all but the nearest in order.
         while cur & LEAF == 0 {
             let n = &w.nodes[cur as usize];
-            c.node_tests += n.len as u64;
+            if COUNT {
+                c.node_tests += n.len as u64;
+            }
             let (mut mask, near) = test_node::<ROTATE, AVX>(n, &l, best.hit.t);
             if mask == 0 {
                 continue 'pop;
@@ -453,7 +465,9 @@ fn traverse<S: WideStack, const ROTATE: bool, const ANY: bool, const AVX: bool>(
         for k in 0..count.div_ceil(LANES as u32) {
             let b = (first + k) as usize;
             // Lanes beyond the leaf are empty (NaN) and never hit; only the count needs them.
-            c.tri_tests += lanes_of(k, count).count_ones() as u64;
+            if COUNT {
+                c.tri_tests += lanes_of(k, count).count_ones() as u64;
+            }
             let (mut hit, ts) = w.blocks[b].intersect(r, best.limit());
             while hit != 0 {
                 let lane = hit.trailing_zeros() as usize;
@@ -482,47 +496,75 @@ pub fn set_avx(allowed: bool) {
     AVX_ALLOWED.store(allowed, std::sync::atomic::Ordering::Relaxed);
 }
 
-/// The traversal compiled for AVX2 and FMA (the node test on eight lanes at once).
+/// The traversal compiled for AVX2 and FMA (the node test on eight lanes at once). The
+/// ray is prepared here rather than by the caller, so that its constants stay in this
+/// function's registers and stack instead of being built and copied through two calls
+/// (about 100 instructions per ray in callgrind). `None` for a ray too far from the scene
+/// for the fused test (see [`FMA_REACH`]), which the baseline then traces.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn traverse_avx<const ROTATE: bool, const ANY: bool>(
+fn traverse_avx<const ROTATE: bool, const ANY: bool, const COUNT: bool>(
     w: &WideBvh,
-    r: &PreparedRay,
+    ray: &Ray,
     c: &mut Counters,
-) -> Option<Hit> {
-    traverse::<FixedStack, ROTATE, ANY, true>(w, r, c).unwrap_or_else(|| {
-        traverse::<Stack, ROTATE, ANY, true>(w, r, c).expect("the unbounded stack never fills")
-    })
+) -> Option<Option<Hit>> {
+    // |o − c|₁ once, for the padding and the reach (the origin is the bounds' centre).
+    let reach = (ray.origin - w.origin).abs().element_sum();
+    let pad = if w.origin == w.bounds.center() {
+        pad_for(reach, &w.bounds)
+    } else {
+        pad_for(
+            (ray.origin - w.bounds.center()).abs().element_sum(),
+            &w.bounds,
+        )
+    };
+    if reach + pad >= FMA_REACH {
+        return None;
+    }
+    let mut r = PreparedRay::new(ray);
+    r.set_pad(pad);
+    Some(
+        traverse::<FixedStack, ROTATE, ANY, true, COUNT>(w, &r, c).unwrap_or_else(|| {
+            traverse::<Stack, ROTATE, ANY, true, COUNT>(w, &r, c)
+                .expect("the unbounded stack never fills")
+        }),
+    )
 }
 
 impl WideBvh {
-    fn dispatch<const ANY: bool>(&self, ray: &Ray, c: &mut Counters) -> Option<Hit> {
-        let r = PreparedRay::new(ray).padded_for(&self.bounds);
+    fn dispatch<const ANY: bool, const COUNT: bool>(
+        &self,
+        ray: &Ray,
+        c: &mut Counters,
+    ) -> Option<Hit> {
         #[cfg(target_arch = "x86_64")]
         if AVX_ALLOWED.load(std::sync::atomic::Ordering::Relaxed)
             && std::is_x86_feature_detected!("avx2")
             && std::is_x86_feature_detected!("fma")
-            && (ray.origin - self.origin).abs().element_sum() + r.pad < FMA_REACH
         {
             // SAFETY: the CPU was just checked to have AVX2 and FMA.
-            return unsafe {
+            let fused = unsafe {
                 if self.rotated {
-                    traverse_avx::<true, ANY>(self, &r, c)
+                    traverse_avx::<true, ANY, COUNT>(self, ray, c)
                 } else {
-                    traverse_avx::<false, ANY>(self, &r, c)
+                    traverse_avx::<false, ANY, COUNT>(self, ray, c)
                 }
             };
+            if let Some(hit) = fused {
+                return hit;
+            }
         }
+        let r = PreparedRay::new(ray).padded_for(&self.bounds);
         let fixed = if self.rotated {
-            traverse::<FixedStack, true, ANY, false>(self, &r, c)
+            traverse::<FixedStack, true, ANY, false, COUNT>(self, &r, c)
         } else {
-            traverse::<FixedStack, false, ANY, false>(self, &r, c)
+            traverse::<FixedStack, false, ANY, false, COUNT>(self, &r, c)
         };
         fixed.unwrap_or_else(|| {
             if self.rotated {
-                traverse::<Stack, true, ANY, false>(self, &r, c)
+                traverse::<Stack, true, ANY, false, COUNT>(self, &r, c)
             } else {
-                traverse::<Stack, false, ANY, false>(self, &r, c)
+                traverse::<Stack, false, ANY, false, COUNT>(self, &r, c)
             }
             .expect("the unbounded stack never fills")
         })
@@ -530,18 +572,18 @@ impl WideBvh {
 
     /// The closest hit with `tmin < t < tmax`; ties go to the smaller triangle number.
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        self.dispatch::<false>(ray, &mut Counters::default())
+        self.dispatch::<false, false>(ray, &mut Counters::default())
     }
 
     /// [`WideBvh::intersect`], adding the work done to `counters` (a node visit counts
     /// one test per child box).
     pub fn intersect_with(&self, ray: &Ray, counters: &mut Counters) -> Option<Hit> {
-        self.dispatch::<false>(ray, counters)
+        self.dispatch::<false, true>(ray, counters)
     }
 
     /// Whether anything is hit with `tmin < t < tmax` (shadow rays).
     pub fn occluded(&self, ray: &Ray) -> bool {
-        self.dispatch::<true>(ray, &mut Counters::default())
+        self.dispatch::<true, false>(ray, &mut Counters::default())
             .is_some()
     }
 }

@@ -100,6 +100,9 @@ pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullK
                 if wide_hit != *want {
                     return Some(format!("ray {i} {r:?}: wide {wide_hit:?}, brute {want:?}"));
                 }
+                if wide.intersect(r) != *want {
+                    return Some(format!("ray {i}: wide uncounted disagrees with {want:?}"));
+                }
                 if wide.occluded(r) != want.is_some() {
                     return Some(format!("ray {i}: wide occluded disagrees with {want:?}"));
                 }
