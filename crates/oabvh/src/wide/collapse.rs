@@ -19,13 +19,32 @@ const SCAN_ESTIMATE: u32 = 4;
 /// oriented hierarchies) the exact axis aligned box of its triangles.
 type LeafChoice = (Vec<(u32, u32)>, Vec<bool>, Vec<Aabb>);
 
-/// Per binary node, in one bottom-up pass: its range of stored triangles (subtrees are
-/// contiguous in leaf order) and whether it becomes one leaf, by the SAH with a binary
-/// node costing 1 and a block of up to four triangles `tri_cost`. Refuses a hierarchy
-/// laid out otherwise (a child before its parent, or a subtree's triangles not one run),
-/// which the pass and the collapse rely on. The boxes (min/max, exact in f32) let nodes
-/// whose frame is the identity skip scanning their triangles.
+/// Subtrees whose descendants number at most this are one task of the parallel leaf
+/// choice.
+const LEAF_CHOICE_TASK: usize = 1 << 15;
+
+/// Per binary node: its range of stored triangles (subtrees are contiguous in leaf order)
+/// and whether it becomes one leaf, by the SAH with a binary node costing 1 and a block of
+/// up to four triangles `tri_cost`; children before parents. Refuses a hierarchy laid out
+/// otherwise (a child before its parent, or a subtree's triangles not one run), which the
+/// pass and the collapse rely on. The boxes (min/max, exact in f32) let nodes whose frame
+/// is the identity skip scanning their triangles.
+///
+/// In the depth-first layout `oabvh::build` makes, each subtree's descendants fill one
+/// run of node numbers, so the large subtrees' runs are done in parallel, then the few
+/// nodes above them; any other layout (or a run whose nodes point outside it) takes the
+/// sequential pass, which gives the same answers or the error.
 fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> Result<LeafChoice, String> {
+    leaf_choice_by(bvh, areas, opts, LEAF_CHOICE_TASK)
+}
+
+/// [`leaf_choice`] with tasks of at most `task` descendants.
+fn leaf_choice_by(
+    bvh: &Bvh,
+    areas: &[f32],
+    opts: &WideOptions,
+    task: usize,
+) -> Result<LeafChoice, String> {
     let n = bvh.nodes.len();
     let mut range = huge_vec_of(n, (0u32, 0u32));
     let mut cost = huge_vec_of(n, 0f64);
@@ -36,21 +55,166 @@ fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> Result<LeafChoic
     } else {
         Vec::new()
     };
-    for i in (0..n).rev() {
+    let pass = ChoicePass {
+        bvh,
+        areas,
+        opts,
+        oriented,
+    };
+    let runs = descendant_runs(&bvh.nodes, task);
+    let parallel = !runs.is_empty() && {
+        // Disjoint slices of the four arrays, one per run.
+        let mut parts = Vec::with_capacity(runs.len());
+        let (mut r, mut c, mut l) = (&mut range[..], &mut cost[..], &mut leaf[..]);
+        let mut b = &mut boxes[..];
+        let mut at = 0;
+        for &(a, e) in &runs {
+            let skip = a - at;
+            let (_, rest_r) = std::mem::take(&mut r).split_at_mut(skip);
+            let (_, rest_c) = std::mem::take(&mut c).split_at_mut(skip);
+            let (_, rest_l) = std::mem::take(&mut l).split_at_mut(skip);
+            let (part_r, rest_r) = rest_r.split_at_mut(e - a);
+            let (part_c, rest_c) = rest_c.split_at_mut(e - a);
+            let (part_l, rest_l) = rest_l.split_at_mut(e - a);
+            let part_b = if oriented {
+                let (_, rest_b) = std::mem::take(&mut b).split_at_mut(skip);
+                let (part_b, rest_b) = rest_b.split_at_mut(e - a);
+                b = rest_b;
+                part_b
+            } else {
+                &mut []
+            };
+            (r, c, l) = (rest_r, rest_c, rest_l);
+            at = e;
+            parts.push(Choices {
+                off: a,
+                range: part_r,
+                cost: part_c,
+                leaf: part_l,
+                boxes: part_b,
+            });
+        }
+        parts
+            .into_par_iter()
+            .try_for_each(|mut p| {
+                let off = p.off;
+                (off..off + p.range.len())
+                    .rev()
+                    .try_for_each(|i| pass.choose(&mut p, i))
+            })
+            .is_ok()
+    };
+    let mut all = Choices {
+        off: 0,
+        range: &mut range,
+        cost: &mut cost,
+        leaf: &mut leaf,
+        boxes: &mut boxes,
+    };
+    if parallel {
+        // The nodes above the runs, children (later numbers) first.
+        let mut end = n;
+        for &(a, e) in runs.iter().rev() {
+            (e..end).rev().try_for_each(|i| pass.choose(&mut all, i))?;
+            end = a;
+        }
+        (0..end).rev().try_for_each(|i| pass.choose(&mut all, i))?;
+    } else {
+        (0..n).rev().try_for_each(|i| pass.choose(&mut all, i))?;
+    }
+    if range.first() != Some(&(0, bvh.triangles.len() as u32)) {
+        return Err("wide hierarchy: the root does not hold every stored triangle".into());
+    }
+    Ok((range, leaf, boxes))
+}
+
+/// The runs of node numbers holding the descendants of the largest subtrees with at
+/// most `task` descendants, in order, if the hierarchy is laid out depth
+/// first with siblings adjacent (node i's children at `first`, `first + 1`, the left
+/// child's descendants next, then the right's); empty for a small hierarchy or any
+/// other layout.
+fn descendant_runs(nodes: &[crate::bvh::Node], task: usize) -> Vec<(usize, usize)> {
+    let n = nodes.len();
+    if n <= 2 * task {
+        return Vec::new();
+    }
+    let mut runs = Vec::new();
+    // (node, its descendants' run)
+    let mut todo = vec![(0usize, 1usize, n)];
+    while let Some((i, a, e)) = todo.pop() {
+        if nodes[i].is_leaf() {
+            if a != e {
+                return Vec::new();
+            }
+            continue;
+        }
+        if e - a <= task {
+            runs.push((a, e));
+            continue;
+        }
+        let (l, r) = (a, a + 1);
+        if nodes[i].first as usize != a || r >= e {
+            return Vec::new();
+        }
+        // The right child's descendants start where the left's end.
+        let split = if nodes[r].is_leaf() {
+            e
+        } else {
+            nodes[r].first as usize
+        };
+        if !(a + 2..=e).contains(&split) {
+            return Vec::new();
+        }
+        todo.push((l, a + 2, split));
+        todo.push((r, split, e));
+    }
+    runs.sort_unstable();
+    runs
+}
+
+/// The leaf choice's per-node results for the node numbers from `off` on.
+struct Choices<'a> {
+    off: usize,
+    range: &'a mut [(u32, u32)],
+    cost: &'a mut [f64],
+    leaf: &'a mut [bool],
+    /// Empty for axis aligned hierarchies.
+    boxes: &'a mut [Aabb],
+}
+
+/// What the leaf choice of one node reads.
+struct ChoicePass<'a> {
+    bvh: &'a Bvh,
+    areas: &'a [f32],
+    opts: &'a WideOptions,
+    oriented: bool,
+}
+
+impl ChoicePass<'_> {
+    /// Node `i`'s range, box, cost and leaf choice, from its children's in `p`.
+    fn choose(&self, p: &mut Choices, i: usize) -> Result<(), String> {
+        let (bvh, opts) = (self.bvh, self.opts);
         let node = bvh.nodes[i];
+        let k = i - p.off;
         let (f, g) = (node.first as usize, node.first as usize + 1);
-        range[i] = if node.is_leaf() {
+        let span = p.off..p.off + p.range.len();
+        p.range[k] = if node.is_leaf() {
             let (s, e) = (node.first, node.first + node.count);
-            if oriented {
+            if self.oriented {
                 let tris = bvh.triangles.get(s as usize..e as usize).unwrap_or(&[]);
-                boxes[i] = Aabb::from_points(tris.iter().flatten());
+                p.boxes[k] = Aabb::from_points(tris.iter().flatten());
             }
             (s, e)
-        } else if f > i && g < n && range[f].1 == range[g].0 {
-            if oriented {
-                boxes[i] = boxes[f].union(&boxes[g]);
+        } else if f > i
+            && span.contains(&f)
+            && span.contains(&g)
+            && p.range[f - p.off].1 == p.range[g - p.off].0
+        {
+            let (f, g) = (f - p.off, g - p.off);
+            if self.oriented {
+                p.boxes[k] = p.boxes[f].union(&p.boxes[g]);
             }
-            (range[f].0, range[g].1)
+            (p.range[f].0, p.range[g].1)
         } else {
             return Err(format!(
                 "wide hierarchy: binary node {i}'s children are out of range or come before \
@@ -58,26 +222,32 @@ fn leaf_choice(bvh: &Bvh, areas: &[f32], opts: &WideOptions) -> Result<LeafChoic
                  makes)"
             ));
         };
-        let sa = areas[i] as f64;
-        let count = range[i].1 - range[i].0;
+        let sa = self.areas[i] as f64;
+        let count = p.range[k].1 - p.range[k].0;
         let as_leaf = opts.tri_cost as f64 * count.div_ceil(LANES as u32) as f64 * sa;
         if node.is_leaf() {
-            cost[i] = as_leaf;
-            leaf[i] = true;
-            continue;
+            p.cost[k] = as_leaf;
+            p.leaf[k] = true;
+            return Ok(());
         }
-        let keep = sa + cost[f] + cost[g];
+        let keep = sa + p.cost[f - p.off] + p.cost[g - p.off];
         if count <= opts.max_leaf && as_leaf <= keep {
-            cost[i] = as_leaf;
-            leaf[i] = true;
+            p.cost[k] = as_leaf;
+            p.leaf[k] = true;
         } else {
-            cost[i] = keep;
+            p.cost[k] = keep;
+            p.leaf[k] = false;
         }
+        Ok(())
     }
-    if range.first() != Some(&(0, bvh.triangles.len() as u32)) {
-        return Err("wide hierarchy: the root does not hold every stored triangle".into());
-    }
-    Ok((range, leaf, boxes))
+}
+
+/// A wide node's children as chosen: binary nodes, and for leaves their triangles.
+struct Opened {
+    kids: [u32; WIDTH],
+    len: usize,
+    /// Each leaf child's stored triangles; empty for inner children.
+    spans: [(u32, u32); WIDTH],
 }
 
 /// What a wide node is made of, before fitting: its binary node and its children's.
@@ -134,63 +304,80 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     let area = |i: u32| areas[i as usize];
 
     // Topology, root first; a root that is a leaf becomes a node with one leaf child.
-    let mut plans: Vec<Plan> = Vec::new();
     // Breadth first: a node's number, handed out when its parent is planned, is its
-    // position in `plans`, and siblings are adjacent in memory.
-    let mut todo = std::collections::VecDeque::from([0u32]);
+    // position in `plans`, and siblings are adjacent in memory. Level by level: each
+    // level's nodes choose their children in parallel (the random reads of the binary
+    // hierarchy), then numbers and blocks are handed out in order, as a queue would.
+    let open = |b: u32| -> Opened {
+        let mut o = Opened {
+            kids: [0; WIDTH],
+            len: 1,
+            spans: [(0, 0); WIDTH],
+        };
+        o.kids[0] = b;
+        if !leaf[b as usize] {
+            let n = bvh.nodes[b as usize];
+            o.kids[0] = n.first;
+            o.kids[1] = n.first + 1;
+            o.len = 2;
+            while o.len < WIDTH {
+                let kids = &o.kids;
+                let open = (0..o.len)
+                    .filter(|&k| !leaf[kids[k] as usize])
+                    .max_by(|&x, &y| area(kids[x]).total_cmp(&area(kids[y])));
+                let Some(k) = open else { break };
+                let n = bvh.nodes[o.kids[k] as usize];
+                o.kids[k] = n.first;
+                o.kids[o.len] = n.first + 1;
+                o.len += 1;
+            }
+        }
+        for k in 0..o.len {
+            let c = o.kids[k] as usize;
+            // Inner children are marked by an empty span.
+            o.spans[k] = if leaf[c] { ranges[c] } else { (0, 0) };
+        }
+        o
+    };
+    let mut plans: Vec<Plan> = Vec::new();
     let mut next = 1u32;
     // Each block's first triangle (in the binary hierarchy's order) and triangle count,
     // blocks handed out leaf by leaf as leaves are met.
     let mut block_src: Vec<(u32, u32)> = Vec::new();
-    while let Some(b) = todo.pop_front() {
-        let mut kids = [0u32; WIDTH];
-        let mut len = 1;
-        kids[0] = b;
-        if !leaf[b as usize] {
-            let n = bvh.nodes[b as usize];
-            kids[0] = n.first;
-            kids[1] = n.first + 1;
-            len = 2;
-            while len < WIDTH {
-                let open = (0..len)
-                    .filter(|&k| !leaf[kids[k] as usize])
-                    .max_by(|&x, &y| area(kids[x]).total_cmp(&area(kids[y])));
-                let Some(k) = open else { break };
-                let n = bvh.nodes[kids[k] as usize];
-                kids[k] = n.first;
-                kids[len] = n.first + 1;
-                len += 1;
+    let mut level = vec![0u32];
+    while !level.is_empty() {
+        let opened: Vec<Opened> = level
+            .par_iter()
+            .with_min_len(256)
+            .map(|&b| open(b))
+            .collect();
+        let mut below = Vec::new();
+        for (&b, o) in level.iter().zip(&opened) {
+            let mut refs = [0u32; WIDTH];
+            for k in 0..o.len {
+                let (s, e) = o.spans[k];
+                refs[k] = if s < e {
+                    let r = leaf_ref(block_src.len() as u32, e - s);
+                    block_src.extend(
+                        (s..e)
+                            .step_by(LANES)
+                            .map(|f| (f, (e - f).min(LANES as u32))),
+                    );
+                    r
+                } else {
+                    below.push(o.kids[k]);
+                    next += 1;
+                    next - 1
+                };
             }
+            plans.push(Plan {
+                bin: b,
+                kids: o.kids,
+                len: o.len,
+                refs,
+            });
         }
-        let mut refs = [0u32; WIDTH];
-        for k in 0..len {
-            let c = kids[k] as usize;
-            refs[k] = if leaf[c] {
-                let (s, e) = ranges[c];
-                let r = leaf_ref(block_src.len() as u32, e - s);
-                block_src.extend(
-                    (s..e)
-                        .step_by(LANES)
-                        .map(|f| (f, (e - f).min(LANES as u32))),
-                );
-                r
-            } else {
-                let id = next;
-                next += 1;
-                id
-            };
-        }
-        plans.push(Plan {
-            bin: b,
-            kids,
-            len,
-            refs,
-        });
-        for &k in &kids[..len] {
-            if !leaf[k as usize] {
-                todo.push_back(k);
-            }
-        }
+        level = below;
     }
     let fill = |&(first, n): &(u32, u32)| {
         let mut block = TriBlock::EMPTY;
@@ -419,5 +606,65 @@ fn round_up(x: f64) -> f32 {
         f.next_up()
     } else {
         f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{random_soup, Mesh};
+    use crate::{build, BuildOptions, Builder, HullKind};
+
+    fn areas(bvh: &Bvh) -> Vec<f32> {
+        (0..bvh.nodes.len())
+            .map(|i| bvh.hulls.surface_area(i))
+            .collect()
+    }
+
+    /// The parallel leaf choice (tasks of a few hundred nodes, so that even the teapot
+    /// splits into many) gives what the sequential pass gives, node for node.
+    #[test]
+    fn parallel_leaf_choice_matches_the_sequential_pass() {
+        let opts = WideOptions::default();
+        for mesh in [Mesh::embedded(), random_soup(6000, 7, 10.0, 0.5)] {
+            for (b, h) in [
+                (Builder::Ploc, HullKind::Obb),
+                (Builder::Ploc, HullKind::Aabb),
+                (Builder::Sah, HullKind::Aabb),
+            ] {
+                let bvh = build(&mesh, &BuildOptions::new(b, h)).unwrap();
+                let a = areas(&bvh);
+                let seq = leaf_choice_by(&bvh, &a, &opts, usize::MAX / 4).unwrap();
+                for task in [64, 500] {
+                    let runs = descendant_runs(&bvh.nodes, task);
+                    assert!(runs.len() > 4, "{b}+{h}: {} runs of ≤ {task}", runs.len());
+                    let par = leaf_choice_by(&bvh, &a, &opts, task).unwrap();
+                    assert!(par == seq, "{b}+{h}, tasks of {task}");
+                }
+            }
+        }
+    }
+
+    /// A node inside a parallel run that points outside it makes the pass fall back to
+    /// the sequential one, which refuses the hierarchy with the same error.
+    #[test]
+    fn a_broken_layout_is_refused_either_way() {
+        let mesh = random_soup(6000, 3, 10.0, 0.5);
+        let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Aabb)).unwrap();
+        let a = areas(&bvh);
+        let opts = WideOptions::default();
+        let runs = descendant_runs(&bvh.nodes, 500);
+        let (s, e) = runs[runs.len() / 2];
+        let mut broken = bvh.clone();
+        let inner = (s..e).find(|&i| !broken.nodes[i].is_leaf()).unwrap();
+        // Its children become two nodes near the root, outside the run.
+        broken.nodes[inner].first = 1;
+        let seq = leaf_choice_by(&broken, &a, &opts, usize::MAX / 4).unwrap_err();
+        let par = leaf_choice_by(&broken, &a, &opts, 500).unwrap_err();
+        assert_eq!(par, seq);
+        assert!(
+            par.contains(&format!("binary node {inner}'s children")),
+            "{par}"
+        );
     }
 }
