@@ -354,9 +354,8 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         let mut below = Vec::new();
         for (&b, o) in level.iter().zip(&opened) {
             let mut refs = [0u32; WIDTH];
-            for k in 0..o.len {
-                let (s, e) = o.spans[k];
-                refs[k] = if s < e {
+            for ((r, &(s, e)), &kid) in refs.iter_mut().zip(&o.spans).zip(&o.kids).take(o.len) {
+                *r = if s < e {
                     let r = leaf_ref(block_src.len() as u32, e - s);
                     block_src.extend(
                         (s..e)
@@ -365,7 +364,7 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
                     );
                     r
                 } else {
-                    below.push(o.kids[k]);
+                    below.push(kid);
                     next += 1;
                     next - 1
                 };
