@@ -301,6 +301,44 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         .map(|i| bvh.hulls.surface_area(i))
         .collect_into_vec(&mut areas);
     let (ranges, leaf, boxes) = leaf_choice(bvh, &areas, opts)?;
+    let (plans, block_src) = plan(bvh, &areas, &leaf, &ranges);
+    let fill = |&(first, n): &(u32, u32)| {
+        let mut block = TriBlock::EMPTY;
+        let mut prims = [u32::MAX; LANES];
+        for (lane, i) in (first..first + n).enumerate() {
+            block.set(lane, &bvh.triangles[i as usize]);
+            prims[lane] = bvh.prim_ids[i as usize];
+        }
+        (block, prims)
+    };
+    // The outputs are tens of megabytes on large meshes: huge pages where they can be.
+    let mut blocks: Vec<TriBlock> = huge_vec(block_src.len());
+    let mut prim_ids: Vec<[u32; LANES]> = huge_vec(block_src.len());
+    block_src
+        .par_iter()
+        .map(fill)
+        .unzip_into_vecs(&mut blocks, &mut prim_ids);
+    let origin = bvh.bounds.center();
+    let nodes = fit_nodes(bvh, origin, plans, &ranges, &boxes, opts.rotation_cost);
+    Ok(WideBvh {
+        rotated: nodes.iter().any(|n| !n.is_axis_aligned()),
+        nodes,
+        prim_ids: prim_ids.into_flattened(),
+        blocks,
+        bounds: bvh.bounds,
+        origin,
+        hull: bvh.hull_kind(),
+    })
+}
+
+/// The wide nodes' children (binary nodes, each wide node opening its largest inner
+/// children until it has eight) and each leaf block's first triangle and count.
+fn plan(
+    bvh: &Bvh,
+    areas: &[f32],
+    leaf: &[bool],
+    ranges: &[(u32, u32)],
+) -> (Vec<Plan>, Vec<(u32, u32)>) {
     let area = |i: u32| areas[i as usize];
 
     // Topology, root first; a root that is a leaf becomes a node with one leaf child.
@@ -378,33 +416,7 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         }
         level = below;
     }
-    let fill = |&(first, n): &(u32, u32)| {
-        let mut block = TriBlock::EMPTY;
-        let mut prims = [u32::MAX; LANES];
-        for (lane, i) in (first..first + n).enumerate() {
-            block.set(lane, &bvh.triangles[i as usize]);
-            prims[lane] = bvh.prim_ids[i as usize];
-        }
-        (block, prims)
-    };
-    // The outputs are tens of megabytes on large meshes: huge pages where they can be.
-    let mut blocks: Vec<TriBlock> = huge_vec(block_src.len());
-    let mut prim_ids: Vec<[u32; LANES]> = huge_vec(block_src.len());
-    block_src
-        .par_iter()
-        .map(fill)
-        .unzip_into_vecs(&mut blocks, &mut prim_ids);
-    let origin = bvh.bounds.center();
-    let nodes = fit_nodes(bvh, origin, plans, &ranges, &boxes, opts.rotation_cost);
-    Ok(WideBvh {
-        rotated: nodes.iter().any(|n| !n.is_axis_aligned()),
-        nodes,
-        prim_ids: prim_ids.into_flattened(),
-        blocks,
-        bounds: bvh.bounds,
-        origin,
-        hull: bvh.hull_kind(),
-    })
+    (plans, block_src)
 }
 
 /// Interval of a set of points along the frame's axes, containing their exact frame
@@ -437,6 +449,16 @@ fn scan(frame: &Frame, c: Vec3, tris: &[[Vec3; 3]]) -> (DVec3, DVec3) {
     ((lo - pad).as_dvec3(), (hi + pad).as_dvec3())
 }
 
+/// Nodes (in breadth-first order) that the frame rule's first estimate always costs. On
+/// dragon and conference the estimate (top 4096, every 16th below) was within 0.2 % of
+/// the exact ratio, and a tenth of the cost (the frame rule was ~100 of dragon's
+/// ~210 ms OBB collapse).
+const SAMPLE_TOP: usize = 4096;
+/// The estimate costs every this many of the nodes below them.
+const SAMPLE: usize = 16;
+/// How far below the threshold the estimate must fall to settle it.
+const SAMPLE_MARGIN: f64 = 0.01;
+
 fn area(lo: DVec3, hi: DVec3) -> f64 {
     let e = (hi - lo).max(DVec3::ZERO);
     e.x * e.y + e.y * e.z + e.z * e.x
@@ -456,8 +478,31 @@ fn choose_frames(
     ranges: &[(u32, u32)],
     rotation_cost: f32,
 ) -> Vec<Frame> {
+    choose_frames_by(
+        bvh,
+        origin,
+        plans,
+        ranges,
+        rotation_cost,
+        SAMPLE_TOP,
+        SAMPLE,
+    )
+    .0
+}
+
+/// [`choose_frames`] with the first estimate costing the first `top` plans and every
+/// `step`-th after them; also says whether that estimate settled it.
+fn choose_frames_by(
+    bvh: &Bvh,
+    origin: Vec3,
+    plans: &[Plan],
+    ranges: &[(u32, u32)],
+    rotation_cost: f32,
+    top: usize,
+    step: usize,
+) -> (Vec<Frame>, bool) {
     let Hulls::Obb(h) = &bvh.hulls else {
-        return vec![IDENTITY; plans.len()];
+        return (vec![IDENTITY; plans.len()], false);
     };
     let tris = &bvh.triangles;
     let sub = |b: u32| {
@@ -465,62 +510,82 @@ fn choose_frames(
         &tris[s as usize..e as usize]
     };
     // Per node: the chosen frame, its estimated area sum and the identity's.
-    let chosen: Vec<(Frame, f64, f64)> = plans
-        .par_iter()
-        .map(|p| {
-            let kids = &p.kids[..p.len];
-            let mut frames: Vec<Frame> = vec![h[p.bin as usize].axes, IDENTITY];
-            frames.extend(kids.iter().map(|&k| h[k as usize].axes));
-            let estimate = |f: &Frame, k: u32| -> (DVec3, DVec3) {
-                let (s, e) = ranges[k as usize];
-                let node = bvh.nodes[k as usize];
-                if e - s <= SCAN_ESTIMATE || node.is_leaf() {
-                    return scan(f, origin, sub(k));
-                }
-                let mut lo = DVec3::INFINITY;
-                let mut hi = DVec3::NEG_INFINITY;
-                for g in [node.first, node.first + 1] {
-                    let b = &h[g as usize];
-                    for a in 0..3 {
-                        let (l, u) = b.interval(f[a]);
-                        let o = f[a].dot(origin) as f64;
-                        lo[a] = lo[a].min(l as f64 - o);
-                        hi[a] = hi[a].max(u as f64 - o);
-                    }
-                }
-                (lo, hi)
-            };
-            let cost = |f: &Frame| -> f64 {
-                kids.iter()
-                    .map(|&k| {
-                        let (l, u) = estimate(f, k);
-                        area(l, u)
-                    })
-                    .sum()
-            };
-            // Children often share a frame (the identity, mostly): each distinct frame is
-            // costed once.
-            let mut costs: Vec<f64> = Vec::with_capacity(frames.len());
-            for (i, f) in frames.iter().enumerate() {
-                let c = match frames[..i].iter().position(|g| g == f) {
-                    Some(j) => costs[j],
-                    None => cost(f),
-                };
-                costs.push(c);
+    let choose = |p: &Plan| -> (Frame, f64, f64) {
+        let kids = &p.kids[..p.len];
+        let mut frames: Vec<Frame> = vec![h[p.bin as usize].axes, IDENTITY];
+        frames.extend(kids.iter().map(|&k| h[k as usize].axes));
+        let estimate = |f: &Frame, k: u32| -> (DVec3, DVec3) {
+            let (s, e) = ranges[k as usize];
+            let node = bvh.nodes[k as usize];
+            if e - s <= SCAN_ESTIMATE || node.is_leaf() {
+                return scan(f, origin, sub(k));
             }
-            let best = (0..frames.len())
-                .min_by(|&a, &b| costs[a].total_cmp(&costs[b]))
-                .unwrap_or(1);
-            (frames[best], costs[best], costs[1])
-        })
-        .collect();
+            let mut lo = DVec3::INFINITY;
+            let mut hi = DVec3::NEG_INFINITY;
+            for g in [node.first, node.first + 1] {
+                let b = &h[g as usize];
+                for a in 0..3 {
+                    let (l, u) = b.interval(f[a]);
+                    let o = f[a].dot(origin) as f64;
+                    lo[a] = lo[a].min(l as f64 - o);
+                    hi[a] = hi[a].max(u as f64 - o);
+                }
+            }
+            (lo, hi)
+        };
+        let cost = |f: &Frame| -> f64 {
+            kids.iter()
+                .map(|&k| {
+                    let (l, u) = estimate(f, k);
+                    area(l, u)
+                })
+                .sum()
+        };
+        // Children often share a frame (the identity, mostly): each distinct frame is
+        // costed once.
+        let mut costs: Vec<f64> = Vec::with_capacity(frames.len());
+        for (i, f) in frames.iter().enumerate() {
+            let c = match frames[..i].iter().position(|g| g == f) {
+                Some(j) => costs[j],
+                None => cost(f),
+            };
+            costs.push(c);
+        }
+        let best = (0..frames.len())
+            .min_by(|&a, &b| costs[a].total_cmp(&costs[b]))
+            .unwrap_or(1);
+        (frames[best], costs[best], costs[1])
+    };
+    // The sums are dominated by the top levels' large boxes, which come first in
+    // breadth-first order: all of those and every SAMPLE-th node below them (weighted
+    // by SAMPLE) estimate the ratio; only where it falls near the threshold, or frames
+    // are kept, is every node costed.
+    let threshold = 1.0 + rotation_cost as f64;
+    if plans.len() > 4 * top {
+        let (first, rest) = plans.split_at(top);
+        let sum = |it: &[Plan], step: usize| {
+            it.par_iter()
+                .step_by(step)
+                .map(|p| {
+                    let (_, b, i) = choose(p);
+                    (b * step as f64, i * step as f64)
+                })
+                .reduce(|| (0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1))
+        };
+        let (tb, ti) = sum(first, 1);
+        let (rb, ri) = sum(rest, step);
+        if ti + ri < (1.0 - SAMPLE_MARGIN) * threshold * (tb + rb) {
+            return (vec![IDENTITY; plans.len()], true);
+        }
+    }
+    let chosen: Vec<(Frame, f64, f64)> = plans.par_iter().map(choose).collect();
     let (best, identity) = chosen
         .iter()
         .fold((0.0, 0.0), |(b, i), c| (b + c.1, i + c.2));
-    if identity < (1.0 + rotation_cost as f64) * best {
-        return vec![IDENTITY; plans.len()];
+    if identity < threshold * best {
+        return (vec![IDENTITY; plans.len()], false);
     }
-    chosen.into_iter().map(|c| c.0).collect()
+    (chosen.into_iter().map(|c| c.0).collect(), false)
 }
 
 /// The wide nodes of `plans`, centred on `origin`: each child's box fitted exactly to its
@@ -611,7 +676,7 @@ fn round_up(x: f64) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::{random_soup, Mesh};
+    use crate::mesh::{corrugated_roof, random_soup, Mesh, RoofParams};
     use crate::{build, BuildOptions, Builder, HullKind};
 
     fn areas(bvh: &Bvh) -> Vec<f32> {
@@ -665,5 +730,32 @@ mod tests {
             par.contains(&format!("binary node {inner}'s children")),
             "{par}"
         );
+    }
+
+    /// The frame rule's sampled first estimate settles an axis aligned case and leaves
+    /// an oriented one to the exact sums, and either way gives the exact rule's frames.
+    #[test]
+    fn sampled_frame_rule_agrees_with_the_exact_one() {
+        let opts = WideOptions::default();
+        let roof = corrugated_roof(RoofParams::default());
+        for (mesh, settles) in [(random_soup(6000, 5, 10.0, 0.5), true), (roof, false)] {
+            let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
+            let a = areas(&bvh);
+            let (ranges, leaf, _) = leaf_choice(&bvh, &a, &opts).unwrap();
+            let (plans, _) = plan(&bvh, &a, &leaf, &ranges);
+            let c = bvh.bounds.center();
+            let rc = opts.rotation_cost;
+            let (exact, by_sample) = choose_frames_by(&bvh, c, &plans, &ranges, rc, plans.len(), 1);
+            assert!(!by_sample);
+            let (sampled, by_sample) = choose_frames_by(&bvh, c, &plans, &ranges, rc, 16, 8);
+            assert_eq!(by_sample, settles, "{}", mesh.name);
+            assert!(sampled == exact, "{}", mesh.name);
+            assert_eq!(
+                exact.iter().all(|f| *f == IDENTITY),
+                settles,
+                "{}",
+                mesh.name
+            );
+        }
     }
 }
