@@ -266,7 +266,8 @@ fn main() {
         args.drain(i..(i + 2).min(args.len()));
         v
     };
-    const USAGE: &str = "usage: oabvh-peers [--res N] [--builds B] [--chart FILE.png] MESH…";
+    const USAGE: &str = "usage: oabvh-peers [--res N] [--builds B] [--chart FILE.png] \
+                         [--only TEXT] [--embree-stats] MESH…";
     let fail = |msg: String| -> ! {
         eprintln!("oabvh-peers: {msg}\n{USAGE}");
         std::process::exit(2)
@@ -282,6 +283,15 @@ fn main() {
         Some(_) => fail("--builds takes a count from 1 to 100".into()),
     };
     let chart_path = take("--chart").unwrap_or_else(|| "peers.png".into());
+    // Only the tracers whose label contains this (for profiling one of them).
+    let only = take("--only");
+    let embree_stats = match args.iter().position(|a| a == "--embree-stats") {
+        Some(i) => {
+            args.remove(i);
+            true
+        }
+        None => false,
+    };
     if args.iter().any(|a| a == "--help" || a == "-h") {
         println!("{USAGE}");
         return;
@@ -292,7 +302,13 @@ fn main() {
     if args.is_empty() {
         fail("no mesh given".into());
     }
-    let device = embree3::Device::new().expect("embree device");
+    // Embree's verbose mode prints each build's statistics (SAH cost, nodes, leaf fill).
+    let device = if embree_stats {
+        embree3::Device::debug()
+    } else {
+        embree3::Device::new()
+    }
+    .expect("embree device");
     let mut rows = Vec::new();
     let mut failed = false;
     println!(
@@ -367,6 +383,9 @@ fn main() {
             ),
         ];
         for (label, make) in tracers {
+            if only.as_ref().is_some_and(|o| !label.contains(o.as_str())) {
+                continue;
+            }
             // The median of several builds: one build's time swings by tens of per cent
             // here, the first in a process most (its pages are new).
             let mut times = Vec::with_capacity(builds);
