@@ -130,11 +130,13 @@ fn obvhs_tris(mesh: &Mesh) -> Vec<obvhs::triangle::Triangle> {
         .collect()
 }
 
-/// Rays per second (millions) of the best of repeated single-thread passes.
-fn rate(t: &dyn Tracer, rays: &[Ray]) -> f64 {
+/// Rays per second (millions) of the best of repeated single-thread passes: as many as
+/// fill a quarter second, or exactly `passes` (for profilers, which then see the same
+/// work for every tracer).
+fn rate(t: &dyn Tracer, rays: &[Ray], passes: Option<usize>) -> f64 {
     let start = Instant::now();
     let mut best = f64::INFINITY;
-    loop {
+    for pass in 1.. {
         let s = Instant::now();
         let mut hits = 0u32;
         for r in rays {
@@ -142,7 +144,11 @@ fn rate(t: &dyn Tracer, rays: &[Ray]) -> f64 {
         }
         std::hint::black_box(hits);
         best = best.min(s.elapsed().as_secs_f64());
-        if start.elapsed() > Duration::from_millis(250) {
+        let done = match passes {
+            Some(p) => pass >= p,
+            None => start.elapsed() > Duration::from_millis(250),
+        };
+        if done {
             break;
         }
     }
@@ -267,7 +273,7 @@ fn main() {
         v
     };
     const USAGE: &str = "usage: oabvh-peers [--res N] [--builds B] [--chart FILE.png] \
-                         [--only TEXT] [--embree-stats] MESH…";
+                         [--only TEXT] [--passes N] [--embree-stats] MESH…";
     let fail = |msg: String| -> ! {
         eprintln!("oabvh-peers: {msg}\n{USAGE}");
         std::process::exit(2)
@@ -285,6 +291,11 @@ fn main() {
     let chart_path = take("--chart").unwrap_or_else(|| "peers.png".into());
     // Only the tracers whose label contains this (for profiling one of them).
     let only = take("--only");
+    let passes: Option<usize> = match take("--passes").map(|s| s.parse::<usize>()) {
+        None => None,
+        Some(Ok(p)) if (1..=1000).contains(&p) => Some(p),
+        Some(_) => fail("--passes takes a count from 1 to 1000".into()),
+    };
     let embree_stats = match args.iter().position(|a| a == "--embree-stats") {
         Some(i) => {
             args.remove(i);
@@ -399,7 +410,10 @@ fn main() {
             times.sort_by(f64::total_cmp);
             let build_ms = times[times.len() / 2];
             let tracer = tracer.expect("at least one build");
-            let mrays: Vec<f64> = sets.iter().map(|s| rate(tracer.as_ref(), s)).collect();
+            let mrays: Vec<f64> = sets
+                .iter()
+                .map(|s| rate(tracer.as_ref(), s, passes))
+                .collect();
             let agree = agreement(tracer.as_ref(), &truth, &all);
             if agree < 0.999 {
                 failed = true;
