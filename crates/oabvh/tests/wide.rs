@@ -144,6 +144,24 @@ fn validation_catches_a_box_in_an_unused_lane() {
     );
 }
 
+/// A rotated hierarchy keeps one rotation per node, apart from the nodes; validation
+/// refuses a missing one, and an axis aligned hierarchy has none.
+#[test]
+fn validation_catches_missing_frames() {
+    let roof = corrugated_roof(RoofParams::default());
+    let bvh = build(&roof, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
+    let w = WideBvh::from_bvh(&bvh).unwrap();
+    assert!(w.rotated && w.frames.len() == w.nodes.len());
+    let mut short = w.clone();
+    short.frames.pop();
+    let e = short.validate().unwrap_err();
+    assert!(e.contains("node frames for"), "{e}");
+    let teapot = repo_mesh("teapot.obj");
+    let bvh = build(&teapot, &BuildOptions::new(Builder::Ploc, HullKind::Aabb)).unwrap();
+    let w = WideBvh::from_bvh(&bvh).unwrap();
+    assert!(!w.rotated && w.frames.is_empty());
+}
+
 /// Validation checks the triangle blocks too: a triangle number lost from its lane, or
 /// copied into a lane beyond its leaf, fails it.
 #[test]
@@ -383,7 +401,6 @@ fn check_far_rays(mesh: &Mesh) {
 /// occlusion answer, and every node's tests counted once.
 #[test]
 fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
-    use oabvh::glam::Vec3A;
     use oabvh::wide::{TriBlock, WideNode};
     const DEPTH: u32 = 30;
     let tri_at = |z: f32| {
@@ -415,7 +432,6 @@ fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
     for l in 0..DEPTH {
         let mut n = WideNode {
             planes: [[[0.0; 4]; 2]; 6],
-            cols: [Vec3A::X, Vec3A::Y, Vec3A::Z],
             child: [0; 8],
             len: 8,
         };
@@ -460,6 +476,7 @@ fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
         bounds,
         origin,
         rotated: false,
+        frames: Vec::new(),
         hull: HullKind::Aabb,
     };
     w.validate().unwrap();

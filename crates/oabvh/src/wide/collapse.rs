@@ -1,8 +1,8 @@
 //! Binary → 8-wide: SAH leaf choice, child selection, one frame per node, exact boxes.
 
 use super::{
-    leaf_ref, TriBlock, WideBvh, WideNode, WideOptions, GROUPS, LANES, MAX_LEAF, MAX_TRIANGLES,
-    WIDTH,
+    leaf_ref, FrameColumns, TriBlock, WideBvh, WideNode, WideOptions, GROUPS, LANES, MAX_LEAF,
+    MAX_TRIANGLES, WIDTH,
 };
 use crate::bvh::{Bvh, Hulls};
 use crate::geom::rotations::{Frame, IDENTITY};
@@ -319,9 +319,10 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         .map(fill)
         .unzip_into_vecs(&mut blocks, &mut prim_ids);
     let origin = bvh.bounds.center();
-    let nodes = fit_nodes(bvh, origin, plans, &ranges, &boxes, opts.rotation_cost);
+    let (nodes, frames) = fit_nodes(bvh, origin, plans, &ranges, &boxes, opts.rotation_cost);
     Ok(WideBvh {
-        rotated: nodes.iter().any(|n| !n.is_axis_aligned()),
+        rotated: !frames.is_empty(),
+        frames,
         nodes,
         prim_ids: prim_ids.into_flattened(),
         blocks,
@@ -598,7 +599,7 @@ fn fit_nodes(
     ranges: &[(u32, u32)],
     boxes: &[Aabb],
     rotation_cost: f32,
-) -> Vec<WideNode> {
+) -> (Vec<WideNode>, Vec<FrameColumns>) {
     let frames = choose_frames(bvh, origin, &plans, ranges, rotation_cost);
     let tris = &bvh.triangles;
     let sub = |b: u32| {
@@ -629,7 +630,6 @@ fn fit_nodes(
             };
             let mut node = WideNode {
                 planes: [[[0.0; 4]; GROUPS]; 6],
-                cols: super::transpose(rot).map(Vec3A::from),
                 child: [0; WIDTH],
                 len: p.len as u32,
             };
@@ -650,7 +650,16 @@ fn fit_nodes(
             node
         })
         .collect_into_vec(&mut nodes);
-    nodes
+    // Columns only where some node is rotated; none for an axis aligned hierarchy.
+    let cols = if frames.iter().any(|f| *f != IDENTITY) {
+        frames
+            .par_iter()
+            .map(|f| super::transpose(f).map(Vec3A::from))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    (nodes, cols)
 }
 
 /// The largest f32 ≤ x.

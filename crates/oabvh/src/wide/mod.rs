@@ -72,40 +72,32 @@ pub const MAX_LEAF: u32 = 16;
 
 /// One wide node: up to eight children whose boxes are given in the node's frame.
 ///
-/// A point p is in child i's box when `plane(a, i) ≤ rot()[a]·(p − c) ≤ plane(3 + a, i)`
-/// for each axis a (evaluated exactly), c being [`WideBvh::origin`]. A child reference is a
+/// A point p is in child i's box when `plane(a, i) ≤ R[a]·(p − c) ≤ plane(3 + a, i)`
+/// for each axis a (evaluated exactly), R being the node's rotation ([`WideBvh::rot`])
+/// and c [`WideBvh::origin`]. A child reference is a
 /// wide node index, or `LEAF | (count − 1) << 27 | first` for a leaf of `count` triangles
 /// in the blocks from `first` on (the last block's lanes beyond `count` are empty).
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(32))]
+#[repr(C, align(64))]
 pub struct WideNode {
     /// Lower bounds on x, y, z then upper bounds on x, y, z, one lane per child, in groups
     /// of four lanes (one SSE register each); [`WideNode::plane`] reads one. Lanes beyond
     /// [`WideNode::len`] hold NaN: the AVX2 traversal relies on it to skip them without a
     /// lane mask ([`WideBvh::validate`] checks it).
     pub planes: [[[f32; 4]; GROUPS]; 6],
-    /// Columns of the world→frame rotation (the identity in axis aligned hierarchies):
-    /// the traversal rotates the ray as `cols[0]·o.x + cols[1]·o.y + cols[2]·o.z`, three
-    /// vector multiply-adds; [`WideNode::rot`] gives the rows. Kept as aligned 16-byte
-    /// vectors so each is one load.
-    pub cols: [Vec3A; 3],
     /// Child references.
     pub child: [u32; WIDTH],
     /// Number of children (1 to 8); lanes beyond it are never reported as hit.
     pub len: u32,
 }
 
+/// Columns of a node's world→frame rotation: the traversal rotates the ray as
+/// `c[0]·o.x + c[1]·o.y + c[2]·o.z`, three vector multiply-adds. Kept as aligned 16-byte
+/// vectors so each is one load, and apart from the nodes, so that a node of an axis
+/// aligned hierarchy is four cache lines (256 bytes) and carries none.
+pub type FrameColumns = [Vec3A; 3];
+
 impl WideNode {
-    /// Rows of the world→frame rotation: the node's frame axes.
-    pub fn rot(&self) -> Frame {
-        transpose(&self.cols.map(Vec3::from))
-    }
-
-    /// Whether the node's frame is the identity (its boxes are axis aligned).
-    pub fn is_axis_aligned(&self) -> bool {
-        self.rot() == IDENTITY
-    }
-
     /// Plane `p` (0–2 lower x, y, z; 3–5 upper) of child `i`.
     pub fn plane(&self, p: usize, i: usize) -> f32 {
         self.planes[p][i / 4][i % 4]
@@ -130,9 +122,9 @@ impl WideNode {
     }
 }
 
-// Six planes × eight lanes, the rotation (three 16-byte columns), eight references and
-// the count: 276 bytes, padded to 288 by the 32-byte alignment.
-const _: () = assert!(std::mem::size_of::<WideNode>() == 288);
+// Six planes × eight lanes, eight references and the count: 228 bytes, padded to four
+// cache lines by the 64-byte alignment.
+const _: () = assert!(std::mem::size_of::<WideNode>() == 256);
 
 /// The transpose of a 3×3 matrix given as three vectors.
 pub(crate) fn transpose(m: &[Vec3; 3]) -> [Vec3; 3] {
@@ -173,6 +165,8 @@ pub struct WideBvh {
     /// Whether any node is rotated (false: every frame is the identity, and the traversal
     /// skips rotating the ray).
     pub rotated: bool,
+    /// Each node's rotation as columns (node i's at i) where `rotated`; empty otherwise.
+    pub frames: Vec<FrameColumns>,
     /// The hull kind of the binary hierarchy it came from.
     pub hull: HullKind,
 }
@@ -217,6 +211,15 @@ impl WideBvh {
         Self::new(bvh, &WideOptions::default())
     }
 
+    /// Rows of node `i`'s world→frame rotation: its frame axes (the identity where the
+    /// hierarchy is axis aligned).
+    pub fn rot(&self, i: usize) -> Frame {
+        match self.frames.get(i) {
+            Some(c) => transpose(&c.map(Vec3::from)),
+            None => IDENTITY,
+        }
+    }
+
     /// Node, leaf and size figures.
     pub fn stats(&self) -> WideStats {
         let mut leaves = 0usize;
@@ -236,8 +239,11 @@ impl WideBvh {
             leaves,
             mean_leaf: leaf_tris as f64 / leaves.max(1) as f64,
             mean_children: children as f64 / self.nodes.len().max(1) as f64,
-            rotated_nodes: self.nodes.iter().filter(|n| !n.is_axis_aligned()).count(),
+            rotated_nodes: (0..self.nodes.len())
+                .filter(|&i| self.rot(i) != IDENTITY)
+                .count(),
             bytes: self.nodes.len() * std::mem::size_of::<WideNode>()
+                + self.frames.len() * std::mem::size_of::<FrameColumns>()
                 + self.blocks.len() * (std::mem::size_of::<TriBlock>() + 4 * LANES),
         }
     }
@@ -250,6 +256,17 @@ impl WideBvh {
         let nb = self.blocks.len();
         if nn == 0 {
             return Err("no nodes".into());
+        }
+        if self.frames.len() != if self.rotated { nn } else { 0 } {
+            return Err(format!(
+                "{} node frames for {nn} nodes in a hierarchy {}",
+                self.frames.len(),
+                if self.rotated {
+                    "with rotated nodes"
+                } else {
+                    "of axis aligned nodes"
+                }
+            ));
         }
         if self.prim_ids.len() != nb * LANES {
             return Err(format!(
@@ -267,7 +284,7 @@ impl WideBvh {
         let holds = |path: &[(u32, usize)], p: Vec3| -> Option<(u32, usize)> {
             path.iter().copied().find(|&(n, lane)| {
                 let node = &self.nodes[n as usize];
-                let f = to_frame(&node.rot(), self.origin, p);
+                let f = to_frame(&self.rot(n as usize), self.origin, p);
                 (0..3).any(|a| {
                     f[a] < node.plane(a, lane) as f64 || f[a] > node.plane(3 + a, lane) as f64
                 })

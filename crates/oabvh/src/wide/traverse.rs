@@ -13,12 +13,15 @@
 
 use super::blocks::lanes_of;
 use super::lanes::F4;
-use super::{decode, WideBvh, WideNode, GROUPS, LANES, LEAF, WIDTH};
+use super::{decode, FrameColumns, WideBvh, WideNode, GROUPS, LANES, LEAF, WIDTH};
 use crate::geom::pad_for;
 use crate::geom::{Hit, PreparedRay, Ray};
 use crate::traverse::{Closest, Counters, Stack};
 use glam::Vec3A;
 use std::mem::MaybeUninit;
+
+/// The identity's columns, for the axis aligned traversal (which never reads them).
+const AXES: FrameColumns = [Vec3A::X, Vec3A::Y, Vec3A::Z];
 
 /// Direction components smaller than this are replaced by it, so that 1/d is finite and
 /// the slab distances are never 0·∞ = NaN; a nearly parallel ray then gets huge but
@@ -59,9 +62,9 @@ struct Local {
 /// rotates with fused multiply-adds). The rotation sums `c₀·x + c₁·y + c₂·z` in the order
 /// of a row's dot product, so it rounds the same.
 #[inline(always)]
-fn in_frame<const ROTATE: bool>(n: &WideNode, l: &Local) -> (Vec3A, Vec3A) {
+fn in_frame<const ROTATE: bool>(cols: &FrameColumns, l: &Local) -> (Vec3A, Vec3A) {
     if ROTATE {
-        let [c0, c1, c2] = n.cols;
+        let [c0, c1, c2] = *cols;
         let o = c0 * l.o_splat[0] + c1 * l.o_splat[1] + c2 * l.o_splat[2];
         let d = c0 * l.d_splat[0] + c1 * l.d_splat[1] + c2 * l.d_splat[2];
         (o, safe_inv(d))
@@ -76,14 +79,15 @@ fn in_frame<const ROTATE: bool>(n: &WideNode, l: &Local) -> (Vec3A, Vec3A) {
 #[inline(always)]
 fn test_node<const ROTATE: bool, const AVX: bool>(
     n: &WideNode,
+    cols: &FrameColumns,
     l: &Local,
     tmax: f32,
 ) -> (u32, [f32; WIDTH]) {
     #[cfg(target_arch = "x86_64")]
     if AVX {
-        return test_node_avx::<ROTATE>(n, l, tmax);
+        return test_node_avx::<ROTATE>(n, cols, l, tmax);
     }
-    let (o, inv) = in_frame::<ROTATE>(n, l);
+    let (o, inv) = in_frame::<ROTATE>(cols, l);
     let mut mask = 0u32;
     let mut dist = [0f32; WIDTH];
     for g in 0..GROUPS {
@@ -116,14 +120,19 @@ fn test_node<const ROTATE: bool, const AVX: bool>(
 /// rays whose `(|o|₁ + pad)/`[`TINY`] is finite (see [`FMA_REACH`]).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn test_node_avx<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32, [f32; WIDTH]) {
+fn test_node_avx<const ROTATE: bool>(
+    n: &WideNode,
+    cols: &FrameColumns,
+    l: &Local,
+    tmax: f32,
+) -> (u32, [f32; WIDTH]) {
     use std::arch::x86_64::*;
     const _: () = assert!(WIDTH == 8 && GROUPS == 2);
     let (inv, c_lo, c_hi) = if ROTATE {
         // SAFETY: only reached from `traverse_avx`, which runs where the CPU has AVX2 and
         // FMA; the operands are registers.
         let (o, d) = unsafe {
-            let [c0, c1, c2]: [__m128; 3] = n.cols.map(Into::into);
+            let [c0, c1, c2]: [__m128; 3] = cols.map(Into::into);
             let [ox, oy, oz]: [__m128; 3] = l.o_splat.map(Into::into);
             let [dx, dy, dz]: [__m128; 3] = l.d_splat.map(Into::into);
             let o = _mm_fmadd_ps(c2, oz, _mm_fmadd_ps(c1, oy, _mm_mul_ps(c0, ox)));
@@ -141,7 +150,7 @@ fn test_node_avx<const ROTATE: bool>(n: &WideNode, l: &Local, tmax: f32) -> (u32
     };
     let mut dist = [0f32; WIDTH];
     // SAFETY: as above; each plane row is eight contiguous f32 (two groups of four) at a
-    // 32-byte boundary of the 32-byte aligned node, and the store writes the eight floats
+    // 32-byte boundary of the 64-byte aligned node, and the store writes the eight floats
     // of `dist`.
     let mask = unsafe {
         let mut near = _mm256_set1_ps(l.tmin);
@@ -422,7 +431,13 @@ fn traverse<
             if COUNT {
                 c.node_tests += n.len as u64;
             }
-            let (mut mask, near) = test_node::<ROTATE, AVX>(n, &l, best.hit.t);
+            // The rotation lives apart from the node (never read for axis aligned ones).
+            let cols = if ROTATE {
+                &w.frames[cur as usize]
+            } else {
+                &AXES
+            };
+            let (mut mask, near) = test_node::<ROTATE, AVX>(n, cols, &l, best.hit.t);
             if mask == 0 {
                 continue 'pop;
             }
