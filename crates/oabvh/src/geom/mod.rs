@@ -9,7 +9,6 @@ mod triangle;
 
 pub use aabb::Aabb;
 pub use obb::Obb;
-pub(crate) use ray::pad_for;
 pub use ray::{Hit, PreparedRay, Ray};
 pub use triangle::{intersect_triangle, is_degenerate};
 

@@ -119,24 +119,14 @@ impl PreparedRay {
     /// of the scene's bounding box, bounds both for every point of the scene.
     #[inline]
     pub fn padded_for(mut self, scene: &super::Aabb) -> Self {
-        let reach = (self.ray.origin - scene.center()).abs().element_sum();
-        self.set_pad(pad_for(reach, scene));
-        self
-    }
-
-    /// Sets the padding (see [`PreparedRay::padded_for`]) in place.
-    #[inline(always)]
-    pub(crate) fn set_pad(&mut self, pad: f32) {
+        let c = scene.center();
+        let h = scene.extent() * 0.5;
+        let pad = 32.0
+            * super::EPS
+            * ((self.ray.origin - c).abs().element_sum() + 3.0 * h.abs().element_sum());
         self.pad = pad;
         self.origin_lo = self.ray.origin + Vec3::splat(pad);
         self.origin_hi = self.ray.origin - Vec3::splat(pad);
+        self
     }
-}
-
-/// The padding of [`PreparedRay::padded_for`] for a ray whose origin lies `reach` = |o − c|₁
-/// from the centre c of `scene`: 32ε·(|o − c|₁ + 3|h|₁).
-#[inline(always)]
-pub(crate) fn pad_for(reach: f32, scene: &super::Aabb) -> f32 {
-    let h = scene.extent() * 0.5;
-    32.0 * super::EPS * (reach + 3.0 * h.abs().element_sum())
 }

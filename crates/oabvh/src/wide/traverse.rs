@@ -14,7 +14,6 @@
 use super::blocks::lanes_of;
 use super::lanes::F4;
 use super::{decode, FrameColumns, WideBvh, WideNode, GROUPS, LANES, LEAF, WIDTH};
-use crate::geom::pad_for;
 use crate::geom::{Hit, PreparedRay, Ray};
 use crate::traverse::{Closest, Counters, Stack};
 use glam::Vec3A;
@@ -514,7 +513,7 @@ pub fn set_avx(allowed: bool) {
 /// The traversal compiled for AVX2 and FMA (the node test on eight lanes at once). The
 /// ray is prepared here rather than by the caller, so that its constants stay in this
 /// function's registers and stack instead of being built and copied through two calls
-/// (about 100 instructions per ray in callgrind). `None` for a ray too far from the scene
+/// (55–75 fewer instructions per ray in callgrind). `None` for a ray too far from the scene
 /// for the fused test (see [`FMA_REACH`]), which the baseline then traces.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
@@ -523,21 +522,10 @@ fn traverse_avx<const ROTATE: bool, const ANY: bool, const COUNT: bool>(
     ray: &Ray,
     c: &mut Counters,
 ) -> Option<Option<Hit>> {
-    // |o − c|₁ once, for the padding and the reach (the origin is the bounds' centre).
-    let reach = (ray.origin - w.origin).abs().element_sum();
-    let pad = if w.origin == w.bounds.center() {
-        pad_for(reach, &w.bounds)
-    } else {
-        pad_for(
-            (ray.origin - w.bounds.center()).abs().element_sum(),
-            &w.bounds,
-        )
-    };
-    if reach + pad >= FMA_REACH {
+    let r = PreparedRay::new(ray).padded_for(&w.bounds);
+    if (ray.origin - w.origin).abs().element_sum() + r.pad >= FMA_REACH {
         return None;
     }
-    let mut r = PreparedRay::new(ray);
-    r.set_pad(pad);
     Some(
         traverse::<FixedStack, ROTATE, ANY, true, COUNT>(w, &r, c).unwrap_or_else(|| {
             traverse::<Stack, ROTATE, ANY, true, COUNT>(w, &r, c)
