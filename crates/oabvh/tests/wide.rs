@@ -151,7 +151,7 @@ fn validation_catches_missing_frames() {
     let roof = corrugated_roof(RoofParams::default());
     let bvh = build(&roof, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
     let w = WideBvh::from_bvh(&bvh).unwrap();
-    assert!(w.rotated && w.frames.len() == w.nodes.len());
+    assert!(w.rotated() && w.frames.len() == w.nodes.len());
     let mut short = w.clone();
     short.frames.pop();
     let e = short.validate().unwrap_err();
@@ -159,7 +159,7 @@ fn validation_catches_missing_frames() {
     let teapot = repo_mesh("teapot.obj");
     let bvh = build(&teapot, &BuildOptions::new(Builder::Ploc, HullKind::Aabb)).unwrap();
     let w = WideBvh::from_bvh(&bvh).unwrap();
-    assert!(!w.rotated && w.frames.is_empty());
+    assert!(!w.rotated() && w.frames.is_empty());
 }
 
 /// Validation checks the triangle blocks too: a triangle number lost from its lane, or
@@ -292,7 +292,7 @@ fn avx_and_baseline_traversals_agree() {
             ..Default::default()
         };
         let w = WideBvh::new(&bvh, &opts).unwrap();
-        assert_eq!(w.rotated, hull == HullKind::Obb);
+        assert_eq!(w.rotated(), hull == HullKind::Obb);
         let run = |avx: bool| {
             oabvh::wide::set_avx(avx);
             let mut c = Counters::default();
@@ -475,7 +475,6 @@ fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
         blocks,
         bounds,
         origin,
-        rotated: false,
         frames: Vec::new(),
         hull: HullKind::Aabb,
     };
@@ -524,7 +523,8 @@ fn oriented_frames_only_where_they_pay() {
             let w = WideBvh::new(&bvh, &opts).unwrap();
             w.validate().unwrap();
             assert_eq!(
-                w.rotated, rotated,
+                w.rotated(),
+                rotated,
                 "{}, rotation cost {rotation_cost}",
                 mesh.name
             );

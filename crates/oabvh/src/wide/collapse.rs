@@ -321,7 +321,6 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     let origin = bvh.bounds.center();
     let (nodes, frames) = fit_nodes(bvh, origin, plans, &ranges, &boxes, opts.rotation_cost);
     Ok(WideBvh {
-        rotated: !frames.is_empty(),
         frames,
         nodes,
         prim_ids: prim_ids.into_flattened(),

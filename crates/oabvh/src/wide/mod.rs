@@ -162,10 +162,8 @@ pub struct WideBvh {
     pub bounds: crate::Aabb,
     /// The point every node frame is centred on (the centre of `bounds`).
     pub origin: Vec3,
-    /// Whether any node is rotated (false: every frame is the identity, and the traversal
-    /// skips rotating the ray).
-    pub rotated: bool,
-    /// Each node's rotation as columns (node i's at i) where `rotated`; empty otherwise.
+    /// Each node's rotation as columns (node i's at i); empty when every frame is the
+    /// identity ([`WideBvh::rotated`] is false).
     pub frames: Vec<FrameColumns>,
     /// The hull kind of the binary hierarchy it came from.
     pub hull: HullKind,
@@ -209,6 +207,12 @@ impl WideBvh {
     /// [`WideBvh::new`] with default options.
     pub fn from_bvh(bvh: &Bvh) -> Result<Self, String> {
         Self::new(bvh, &WideOptions::default())
+    }
+
+    /// Whether any node is rotated (false: every frame is the identity, and the traversal
+    /// skips rotating the ray).
+    pub fn rotated(&self) -> bool {
+        !self.frames.is_empty()
     }
 
     /// Rows of node `i`'s world→frame rotation: its frame axes (the identity where the
@@ -257,16 +261,8 @@ impl WideBvh {
         if nn == 0 {
             return Err("no nodes".into());
         }
-        if self.frames.len() != if self.rotated { nn } else { 0 } {
-            return Err(format!(
-                "{} node frames for {nn} nodes in a hierarchy {}",
-                self.frames.len(),
-                if self.rotated {
-                    "with rotated nodes"
-                } else {
-                    "of axis aligned nodes"
-                }
-            ));
+        if self.rotated() && self.frames.len() != nn {
+            return Err(format!("{} node frames for {nn} nodes", self.frames.len()));
         }
         if self.prim_ids.len() != nb * LANES {
             return Err(format!(

@@ -547,7 +547,7 @@ impl WideBvh {
         {
             // SAFETY: the CPU was just checked to have AVX2 and FMA.
             let fused = unsafe {
-                if self.rotated {
+                if self.rotated() {
                     traverse_avx::<true, ANY, COUNT>(self, ray, c)
                 } else {
                     traverse_avx::<false, ANY, COUNT>(self, ray, c)
@@ -558,13 +558,13 @@ impl WideBvh {
             }
         }
         let r = PreparedRay::new(ray).padded_for(&self.bounds);
-        let fixed = if self.rotated {
+        let fixed = if self.rotated() {
             traverse::<FixedStack, true, ANY, false, COUNT>(self, &r, c)
         } else {
             traverse::<FixedStack, false, ANY, false, COUNT>(self, &r, c)
         };
         fixed.unwrap_or_else(|| {
-            if self.rotated {
+            if self.rotated() {
                 traverse::<Stack, true, ANY, false, COUNT>(self, &r, c)
             } else {
                 traverse::<Stack, false, ANY, false, COUNT>(self, &r, c)
