@@ -346,10 +346,15 @@ fn main() {
             .map(|r| base.intersect(r).map(|h| (h.prim, h.t)))
             .collect();
         type Make<'a> = Box<dyn Fn() -> Box<dyn Tracer> + 'a>;
-        let oab = |b: Builder, h: HullKind| -> Make {
+        let r = BuildOptions::default().ploc_radius;
+        let oab = |b: Builder, h: HullKind, radius: usize| -> Make {
             let m = &mesh;
             Box::new(move || {
-                let bvh = build(m, &BuildOptions::new(b, h)).unwrap();
+                let opts = BuildOptions {
+                    ploc_radius: radius,
+                    ..BuildOptions::new(b, h)
+                };
+                let bvh = build(m, &opts).unwrap();
                 Box::new(Oabvh(oabvh::WideBvh::from_bvh(&bvh).unwrap()))
             })
         };
@@ -373,10 +378,12 @@ fn main() {
             })
         };
         let tracers: Vec<(&str, Make)> = vec![
-            ("oabvh ploc+obb", oab(Builder::Ploc, HullKind::Obb)),
-            ("oabvh ploc+aabb", oab(Builder::Ploc, HullKind::Aabb)),
-            ("oabvh sah+aabb", oab(Builder::Sah, HullKind::Aabb)),
-            ("oabvh sah+obb", oab(Builder::Sah, HullKind::Obb)),
+            ("oabvh ploc+obb", oab(Builder::Ploc, HullKind::Obb, r)),
+            ("oabvh ploc+aabb", oab(Builder::Ploc, HullKind::Aabb, r)),
+            // The fastest AABB build: PLOC searching two neighbours on each side.
+            ("oabvh ploc+aabb r2", oab(Builder::Ploc, HullKind::Aabb, 2)),
+            ("oabvh sah+aabb", oab(Builder::Sah, HullKind::Aabb, r)),
+            ("oabvh sah+obb", oab(Builder::Sah, HullKind::Obb, r)),
             ("embree low", emb(embree3::BuildQuality::LOW)),
             ("embree medium", emb(embree3::BuildQuality::MEDIUM)),
             ("embree high", emb(embree3::BuildQuality::HIGH)),

@@ -39,6 +39,8 @@ pub struct BenchArgs {
     /// the build time), or the binary hierarchy itself
     #[arg(long, default_value = "wide")]
     traversal: Traversal,
+    #[command(flatten)]
+    tuning: crate::Tuning,
 }
 
 /// Which form of a hierarchy `bench` traces.
@@ -145,9 +147,10 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     let mut out = Vec::new();
     if !a.json {
         println!(
-            "SPEC.md ray sets at {0}x{0}, {1} traversal; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
+            "SPEC.md ray sets at {0}x{0}, {1} traversal, PLOC radius {2}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
             a.res,
-            a.traversal.name()
+            a.traversal.name(),
+            a.tuning.ploc_radius
         );
         println!();
         println!("| mesh | triangles | builder+hull | build ms | SAH cost | set | rays | node tests | tri tests | Mrays/s 1 thread | Mrays/s {threads} threads |");
@@ -167,7 +170,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         let mut sets: Option<Vec<(&str, Vec<Ray>)>> = None;
         for &builder in &builders {
             for &hull in &hulls {
-                let opts = BuildOptions::new(builder, hull);
+                let opts = a.tuning.apply(BuildOptions::new(builder, hull));
                 if builder == Builder::Reference
                     && a.builder.is_none()
                     && mesh.triangles.len() > opts.reference_max_triangles
@@ -239,6 +242,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                     "nodes": stats.nodes,
                     "depth": stats.depth,
                     "builder": builder.name(),
+                    "ploc_radius": a.tuning.ploc_radius,
                     "hull": hull.name(),
                     "build_ms": build_ms,
                     "collapse_ms": collapse_ms,

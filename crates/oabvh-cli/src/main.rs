@@ -107,12 +107,35 @@ pub(crate) struct Common {
     pub(crate) threads: Option<u32>,
 }
 
+/// Settings of the build itself, for the subcommands that build (not `view`).
+#[derive(Args, Clone, Copy)]
+pub(crate) struct Tuning {
+    /// PLOC: how many clusters on each side, in Morton order, a cluster searches for its
+    /// partner. Smaller builds faster (2: about a quarter faster on dragon), larger finds
+    /// better partners, slower (README, Performance)
+    #[arg(long, default_value_t = BuildOptions::default().ploc_radius as u32,
+          value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub(crate) ploc_radius: u32,
+}
+
+impl Tuning {
+    /// `opts` with these settings.
+    pub(crate) fn apply(self, opts: BuildOptions) -> BuildOptions {
+        BuildOptions {
+            ploc_radius: self.ploc_radius as usize,
+            ..opts
+        }
+    }
+}
+
 #[derive(Args)]
 struct BuildArgs {
     /// Mesh file (.obj or .ply)
     mesh: PathBuf,
     #[command(flatten)]
     common: Common,
+    #[command(flatten)]
+    tuning: Tuning,
     /// Print one JSON object instead of the summary
     #[arg(long)]
     json: bool,
@@ -130,6 +153,8 @@ struct TraceArgs {
     rays: PathBuf,
     #[command(flatten)]
     common: Common,
+    #[command(flatten)]
+    tuning: Tuning,
     /// Use a hierarchy saved by `oabvh build -o` instead of building one
     #[arg(long)]
     bvh: Option<PathBuf>,
@@ -164,7 +189,11 @@ pub(crate) fn load_mesh(path: &PathBuf) -> Result<Mesh, String> {
 }
 
 /// Builds with a progress bar on stderr that appears only once a build has run a second.
-pub(crate) fn build_with_progress(mesh: &Mesh, common: &Common) -> Result<(Bvh, f64), String> {
+pub(crate) fn build_with_progress(
+    mesh: &Mesh,
+    common: &Common,
+    tuning: Tuning,
+) -> Result<(Bvh, f64), String> {
     let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::hidden());
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}")
@@ -187,7 +216,7 @@ pub(crate) fn build_with_progress(mesh: &Mesh, common: &Common) -> Result<(Bvh, 
     };
     let opts = BuildOptions {
         progress: Some(progress),
-        ..BuildOptions::new(common.builder, common.hull)
+        ..tuning.apply(BuildOptions::new(common.builder, common.hull))
     };
     let t = Instant::now();
     let bvh = build(mesh, &opts).map_err(|e| e.to_string())?;
@@ -199,7 +228,7 @@ pub(crate) fn build_with_progress(mesh: &Mesh, common: &Common) -> Result<(Bvh, 
 fn cmd_build(a: BuildArgs) -> Result<(), String> {
     let threads = set_threads(a.common.threads)?;
     let mesh = load_mesh(&a.mesh)?;
-    let (bvh, build_ms) = build_with_progress(&mesh, &a.common)?;
+    let (bvh, build_ms) = build_with_progress(&mesh, &a.common, a.tuning)?;
     bvh.validate(&mesh).map_err(|e| {
         format!(
             "{}: internal error, invalid hierarchy: {e}",
@@ -221,6 +250,7 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
             "sah_cost": s.sah_cost,
             "hull": a.common.hull.name(),
             "builder": a.common.builder.name(),
+            "ploc_radius": a.tuning.ploc_radius,
             "threads": threads,
         });
         println!("{v}");
@@ -259,7 +289,7 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
             })?;
             (bvh, 0.0)
         }
-        None => build_with_progress(&mesh, &a.common)?,
+        None => build_with_progress(&mesh, &a.common, a.tuning)?,
     };
     let opts = TraceOptions {
         push_to_origin: a.push_to_origin,

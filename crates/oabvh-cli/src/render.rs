@@ -1,6 +1,6 @@
 //! `oabvh render`: one image of a mesh's hierarchy, on the CPU or the GPU, as PNG.
 
-use crate::{build_with_progress, load_mesh, set_threads, Common};
+use crate::{build_with_progress, load_mesh, set_threads, Common, Tuning};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use oabvh::glam::Vec3;
@@ -83,6 +83,8 @@ pub struct RenderArgs {
     json: bool,
     #[command(flatten)]
     common: Common,
+    #[command(flatten)]
+    tuning: Tuning,
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -179,7 +181,7 @@ pub fn cmd_render(a: RenderArgs) -> Result<(), String> {
                 .map_err(|e| format!("{}: does not belong to {name}: {e}", path.display()))?;
             (bvh, 0.0)
         }
-        None => build_with_progress(&mesh, &a.common)?,
+        None => build_with_progress(&mesh, &a.common, a.tuning)?,
     };
     let scene = Scene::new(&mesh, bvh);
     let mut opts = RenderOptions::new(&scene, a.width, a.height, a.mode);

@@ -68,6 +68,42 @@ fn build_json_has_the_spec_keys() {
     }
 }
 
+/// `--ploc-radius` reaches the builder: the default is 8, and other radii build other
+/// (valid) trees of the same mesh.
+#[test]
+fn ploc_radius_sets_the_search_window() {
+    let sah = |extra: &[&str]| {
+        let mut args = vec!["build", "--json", "--hull", "aabb"];
+        let t = teapot();
+        args.push(&t);
+        args.extend_from_slice(extra);
+        let out = oabvh(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (
+            v["ploc_radius"].as_u64().unwrap(),
+            v["sah_cost"].as_f64().unwrap(),
+        )
+    };
+    let default = sah(&[]);
+    assert_eq!(default, sah(&["--ploc-radius", "8"]));
+    assert_eq!(default.0, 8);
+    let narrow = sah(&["--ploc-radius", "1"]);
+    let wide = sah(&["--ploc-radius", "64"]);
+    assert_eq!((narrow.0, wide.0), (1, 64));
+    assert!(
+        narrow.1 != default.1 && wide.1 != default.1,
+        "radii 1, 8 and 64 gave SAH costs {}, {} and {}",
+        narrow.1,
+        default.1,
+        wide.1
+    );
+}
+
 #[test]
 fn build_prints_a_summary() {
     let out = oabvh(&["build", &teapot()]);
@@ -233,6 +269,12 @@ fn bad_usage_exits_2() {
     assert_eq!(oabvh(&["build"]).status.code(), Some(2));
     assert_eq!(
         oabvh(&["build", &teapot(), "--threads", "0"]).status.code(),
+        Some(2)
+    );
+    assert_eq!(
+        oabvh(&["build", &teapot(), "--ploc-radius", "0"])
+            .status
+            .code(),
         Some(2)
     );
     assert_eq!(oabvh(&["frobnicate"]).status.code(), Some(2));
