@@ -111,8 +111,8 @@ pub(crate) struct Common {
 #[derive(Args, Clone, Copy)]
 pub(crate) struct Tuning {
     /// PLOC: how many clusters on each side, in Morton order, a cluster searches for its
-    /// partner. Smaller builds faster (2: about a quarter faster on dragon), larger finds
-    /// better partners, slower (README, Performance)
+    /// partner. Smaller builds faster, larger finds better partners, slower (README,
+    /// Performance)
     #[arg(long, default_value_t = BuildOptions::default().ploc_radius as u32,
           value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub(crate) ploc_radius: u32,
