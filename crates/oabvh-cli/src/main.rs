@@ -353,6 +353,14 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
+    // A reader that stops early (`oabvh bench … | head`) ends the process quietly, as it
+    // does other Unix tools, instead of making the next `println!` panic on the closed
+    // pipe (Rust ignores SIGPIPE by default).
+    #[cfg(unix)]
+    // SAFETY: restores the default disposition of one signal before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Build(a)) => cmd_build(a),

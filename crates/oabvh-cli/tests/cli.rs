@@ -258,6 +258,31 @@ fn errors_name_the_file_and_line_and_exit_1() {
         .contains("/no/such/mesh.obj"));
 }
 
+/// A reader that closes the pipe early (`oabvh bench … | head -1`) ends the process
+/// quietly: no panic on the next line written.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_is_no_panic() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_oabvh"))
+        .args(["bench", &teapot(), "--res", "8", "--builder", "ploc"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runs");
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    // The pipe's read end is closed here, while the benchmark still has rows to print.
+    assert!(first.contains("SPEC.md ray sets"), "{first}");
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!out.status.success(), "it cannot have printed every row");
+}
+
 #[test]
 fn bad_usage_exits_2() {
     assert_eq!(
