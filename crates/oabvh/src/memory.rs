@@ -50,6 +50,13 @@ pub(crate) fn huge_vec_of<T: Clone>(len: usize, value: T) -> Vec<T> {
     v
 }
 
+/// Asks for huge pages under a slice that has not been touched yet: for `vec![0; n]` of
+/// large n, whose zeroed pages the allocator takes from the kernel unwritten (so a pass
+/// that writes only some elements never writes the rest).
+pub(crate) fn advise_untouched<T>(v: &[T]) {
+    advise_huge(v.as_ptr(), std::mem::size_of_val(v));
+}
+
 fn advise_huge<T>(p: *const T, bytes: usize) {
     #[cfg(target_os = "linux")]
     if bytes >= HUGE_MIN_BYTES {

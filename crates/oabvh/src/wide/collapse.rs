@@ -1,4 +1,15 @@
-//! Binary → 8-wide: SAH leaf choice, child selection, one frame per node, exact boxes.
+//! Binary → 8-wide: the SAH-optimal choice of leaves and children (a dynamic programme
+//! over the binary hierarchy), one frame per node, exact boxes.
+//!
+//! Each binary node's subtree has a least SAH cost for every number of child slots 1 to 8
+//! it may fill in a wide node — one slot as a leaf (its box's area times its blocks times
+//! `tri_cost`) or as a wide node of its own (its area, plus its children spread over
+//! eight slots), or more slots by splitting its two children's between them — computed
+//! bottom-up with the split that gives it, then read top-down (the optimal collapse of
+//! Ylitie, Karras and Laine, "Efficient Incoherent Ray Traversal on GPUs Through
+//! Compressed Wide BVHs", 2017, with leaves counted in blocks). A greedy collapse, which
+//! opened each wide node's largest inner descendants until it had eight, gave 4.4–4.5
+//! children per node where this gives 5.5–6.5, and traced 1–13 % slower.
 
 use super::{
     leaf_ref, FrameColumns, TriBlock, WideBvh, WideNode, WideOptions, GROUPS, LANES, MAX_LEAF,
@@ -7,7 +18,7 @@ use super::{
 use crate::bvh::{Bvh, Hulls};
 use crate::geom::rotations::{Frame, IDENTITY};
 use crate::geom::Aabb;
-use crate::memory::{huge_vec, huge_vec_of};
+use crate::memory::{advise_untouched, huge_vec, huge_vec_of};
 use glam::{DVec3, Vec3, Vec3A};
 use rayon::prelude::*;
 
@@ -15,17 +26,25 @@ use rayon::prelude::*;
 /// it by its children's hulls.
 const SCAN_ESTIMATE: u32 = 4;
 
-/// Per binary node: its range of stored triangles, whether it becomes one leaf, and (for
-/// oriented hierarchies) the exact axis aligned box of its triangles.
-type LeafChoice = (Vec<(u32, u32)>, Vec<bool>, Vec<Aabb>);
+/// Per binary node: its range of stored triangles, whether it becomes one leaf, (for
+/// oriented hierarchies) the exact axis aligned box of its triangles, and how it fills
+/// several slots.
+type LeafChoice = (Vec<(u32, u32)>, Vec<bool>, Vec<Aabb>, Vec<Split>);
+
+/// How a binary node's subtree fills k = 2..=8 child slots of a wide node: byte 0 has bit
+/// k − 1 set where it takes one slot (itself, as a leaf or a wide node of its own); byte
+/// k − 1 is the best split j of its children over the k slots (j for the first child,
+/// k − j for the second).
+type Split = [u8; WIDTH];
 
 /// Subtrees whose descendants number at most this are one task of the parallel leaf
 /// choice.
 const LEAF_CHOICE_TASK: usize = 1 << 15;
 
 /// Per binary node: its range of stored triangles (subtrees are contiguous in leaf order)
-/// and whether it becomes one leaf, by the SAH with a binary node costing 1 and a block of
-/// up to four triangles `tri_cost`; children before parents. Refuses a hierarchy laid out
+/// and whether it becomes one leaf, and its spread over 2 to 8 slots, by the SAH with a
+/// wide node costing 1 and a block of up to four triangles `tri_cost` (see the module
+/// documentation); children before parents. Refuses a hierarchy laid out
 /// otherwise (a child before its parent, or a subtree's triangles not one run), which the
 /// pass and the collapse rely on. The boxes (min/max, exact in f32) let nodes whose frame
 /// is the identity skip scanning their triangles.
@@ -47,7 +66,10 @@ fn leaf_choice_by(
 ) -> Result<LeafChoice, String> {
     let n = bvh.nodes.len();
     let mut range = huge_vec_of(n, (0u32, 0u32));
-    let mut cost = huge_vec_of(n, 0f64);
+    // Written only for nodes that are not leaves (about one in twelve on dragon):
+    // zeroed pages, not a pass over them.
+    let mut split = vec![[0u8; WIDTH]; n];
+    advise_untouched(&split);
     let mut leaf = vec![false; n];
     let oriented = matches!(bvh.hulls, Hulls::Obb(_));
     let mut boxes = if oriented {
@@ -62,70 +84,68 @@ fn leaf_choice_by(
         oriented,
     };
     let runs = descendant_runs(&bvh.nodes, task);
-    let parallel = !runs.is_empty() && {
-        // Disjoint slices of the four arrays, one per run.
-        let mut parts = Vec::with_capacity(runs.len());
-        let (mut r, mut c, mut l) = (&mut range[..], &mut cost[..], &mut leaf[..]);
-        let mut b = &mut boxes[..];
-        let mut at = 0;
-        for &(a, e) in &runs {
-            let skip = a - at;
-            let (_, rest_r) = std::mem::take(&mut r).split_at_mut(skip);
-            let (_, rest_c) = std::mem::take(&mut c).split_at_mut(skip);
-            let (_, rest_l) = std::mem::take(&mut l).split_at_mut(skip);
-            let (part_r, rest_r) = rest_r.split_at_mut(e - a);
-            let (part_c, rest_c) = rest_c.split_at_mut(e - a);
-            let (part_l, rest_l) = rest_l.split_at_mut(e - a);
-            let part_b = if oriented {
-                let (_, rest_b) = std::mem::take(&mut b).split_at_mut(skip);
-                let (part_b, rest_b) = rest_b.split_at_mut(e - a);
-                b = rest_b;
-                part_b
-            } else {
-                &mut []
-            };
-            (r, c, l) = (rest_r, rest_c, rest_l);
-            at = e;
-            parts.push(Choices {
-                off: a,
-                range: part_r,
-                cost: part_c,
-                leaf: part_l,
-                boxes: part_b,
-            });
-        }
-        parts
-            .into_par_iter()
-            .try_for_each(|mut p| {
-                let off = p.off;
-                (off..off + p.range.len())
-                    .rev()
-                    .try_for_each(|i| pass.choose(&mut p, i))
-            })
-            .is_ok()
-    };
+    // The runs' two subtree roots each and their costs, in node order.
+    let done: Option<Vec<(usize, Costs)>> = (!runs.is_empty())
+        .then(|| {
+            // Disjoint slices of the four arrays, one per run.
+            let mut parts = Vec::with_capacity(runs.len());
+            let (mut r, mut l, mut sp) = (&mut range[..], &mut leaf[..], &mut split[..]);
+            let mut b = &mut boxes[..];
+            let mut at = 0;
+            for &(a, e) in &runs {
+                let skip = a - at;
+                let (_, rest_r) = std::mem::take(&mut r).split_at_mut(skip);
+                let (_, rest_l) = std::mem::take(&mut l).split_at_mut(skip);
+                let (_, rest_s) = std::mem::take(&mut sp).split_at_mut(skip);
+                let (part_r, rest_r) = rest_r.split_at_mut(e - a);
+                let (part_l, rest_l) = rest_l.split_at_mut(e - a);
+                let (part_s, rest_s) = rest_s.split_at_mut(e - a);
+                let part_b = if oriented {
+                    let (_, rest_b) = std::mem::take(&mut b).split_at_mut(skip);
+                    let (part_b, rest_b) = rest_b.split_at_mut(e - a);
+                    b = rest_b;
+                    part_b
+                } else {
+                    &mut []
+                };
+                (r, l, sp) = (rest_r, rest_l, rest_s);
+                at = e;
+                parts.push(Choices {
+                    off: a,
+                    range: part_r,
+                    split: part_s,
+                    leaf: part_l,
+                    boxes: part_b,
+                });
+            }
+            parts
+                .into_par_iter()
+                .map(|mut p| {
+                    let a = p.off;
+                    Ok([
+                        (a, pass.post_order(&mut p, a, &[])?),
+                        (a + 1, pass.post_order(&mut p, a + 1, &[])?),
+                    ])
+                })
+                .collect::<Result<Vec<_>, String>>()
+                .ok()
+                .map(|d| d.into_iter().flatten().collect())
+        })
+        .flatten();
     let mut all = Choices {
         off: 0,
         range: &mut range,
-        cost: &mut cost,
+        split: &mut split,
         leaf: &mut leaf,
         boxes: &mut boxes,
     };
-    if parallel {
-        // The nodes above the runs, children (later numbers) first.
-        let mut end = n;
-        for &(a, e) in runs.iter().rev() {
-            (e..end).rev().try_for_each(|i| pass.choose(&mut all, i))?;
-            end = a;
-        }
-        (0..end).rev().try_for_each(|i| pass.choose(&mut all, i))?;
-    } else {
-        (0..n).rev().try_for_each(|i| pass.choose(&mut all, i))?;
-    }
+    // The nodes above the runs; or, where a run failed (a layout other than the one
+    // `oabvh::build` makes), every node again, which gives the error.
+    pass.post_order(&mut all, 0, done.as_deref().unwrap_or(&[]))?;
     if range.first() != Some(&(0, bvh.triangles.len() as u32)) {
         return Err("wide hierarchy: the root does not hold every stored triangle".into());
     }
-    Ok((range, leaf, boxes))
+    Ok((range, leaf, boxes, split))
 }
 
 /// The runs of node numbers holding the descendants of the largest subtrees with at
@@ -176,7 +196,8 @@ fn descendant_runs(nodes: &[crate::bvh::Node], task: usize) -> Vec<(usize, usize
 struct Choices<'a> {
     off: usize,
     range: &'a mut [(u32, u32)],
-    cost: &'a mut [f64],
+    /// Only for nodes that are not leaves.
+    split: &'a mut [Split],
     leaf: &'a mut [bool],
     /// Empty for axis aligned hierarchies.
     boxes: &'a mut [Aabb],
@@ -190,9 +211,66 @@ struct ChoicePass<'a> {
     oriented: bool,
 }
 
+/// A subtree's least SAH cost in 1 to 8 slots.
+type Costs = [f32; WIDTH];
+
 impl ChoicePass<'_> {
-    /// Node `i`'s range, box, cost and leaf choice, from its children's in `p`.
-    fn choose(&self, p: &mut Choices, i: usize) -> Result<(), String> {
+    /// The subtree under `root` in post-order (children first), each node's children's
+    /// costs on a stack, so that no cost is stored per node; subtrees whose roots are
+    /// in `done` (by node number) were chosen already and have the costs given. Returns
+    /// `root`'s cost. It cannot run away on a hierarchy whose nodes share children:
+    /// `choose` checks that each node's triangles are its children's runs end to end, so
+    /// below any node that passes there are no more paths to leaves than triangles in
+    /// its run, and the first node that fails ends the walk.
+    fn post_order(
+        &self,
+        p: &mut Choices,
+        root: usize,
+        done: &[(usize, Costs)],
+    ) -> Result<Costs, String> {
+        let mut todo = vec![(root, false)];
+        let mut costs: Vec<Costs> = Vec::new();
+        while let Some((i, expanded)) = todo.pop() {
+            if let Ok(d) = done.binary_search_by_key(&i, |d| d.0) {
+                costs.push(done[d].1);
+                continue;
+            }
+            let node = self.bvh.nodes[i];
+            if node.is_leaf() {
+                costs.push(self.choose(p, i, None)?);
+            } else if expanded {
+                let cr = costs.pop().expect("the second child's cost");
+                let cl = costs.pop().expect("the first child's cost");
+                costs.push(self.choose(p, i, Some((cl, cr)))?);
+            } else {
+                let f = node.first as usize;
+                // Children after their parent (so the walk ends) and inside `p`; otherwise
+                // `choose` says what is wrong.
+                if f <= i || f + 1 >= p.off + p.range.len() {
+                    return self.choose(p, i, Some(([0.0; WIDTH], [0.0; WIDTH])));
+                }
+                todo.push((i, true));
+                todo.push((f + 1, false));
+                // A first child that is a binary leaf (half the nodes are) is chosen now
+                // rather than pushed: its cost goes first on the stack either way.
+                if self.bvh.nodes[f].is_leaf() && done.is_empty() {
+                    costs.push(self.choose(p, f, None)?);
+                } else {
+                    todo.push((f, false));
+                }
+            }
+        }
+        Ok(costs.pop().expect("the root's cost"))
+    }
+
+    /// Node `i`'s range, box, leaf choice and (if not a leaf) spread, from its children's
+    /// in `p` and their costs `kids`; returns its costs.
+    fn choose(
+        &self,
+        p: &mut Choices,
+        i: usize,
+        kids: Option<(Costs, Costs)>,
+    ) -> Result<Costs, String> {
         let (bvh, opts) = (self.bvh, self.opts);
         let node = bvh.nodes[i];
         let k = i - p.off;
@@ -222,23 +300,54 @@ impl ChoicePass<'_> {
                  makes)"
             ));
         };
-        let sa = self.areas[i] as f64;
+        let sa = self.areas[i];
         let count = p.range[k].1 - p.range[k].0;
-        let as_leaf = opts.tri_cost as f64 * count.div_ceil(LANES as u32) as f64 * sa;
-        if node.is_leaf() {
-            p.cost[k] = as_leaf;
-            p.leaf[k] = true;
-            return Ok(());
+        let as_leaf = opts.tri_cost * count.div_ceil(LANES as u32) as f32 * sa;
+        let fits = count <= opts.max_leaf;
+        // A leaf costs at most the node's own area here, which a wide node of its own
+        // costs at least: a leaf, without the spread below (most small subtrees).
+        let (cl, cr) = match kids {
+            Some(kids) if !(fits && as_leaf <= sa) => kids,
+            _ => {
+                p.leaf[k] = true;
+                return Ok([as_leaf; WIDTH]);
+            }
+        };
+        // The children spread over s + 1 slots (index s): j to the first child and
+        // s + 1 − j to the second, best j first (the smallest on ties).
+        let mut spread = [f32::INFINITY; WIDTH];
+        let mut split = [0u8; WIDTH];
+        for s in 1..WIDTH {
+            for j in 1..=s {
+                // Without a branch: which j wins is data, and mispredicted.
+                let c = cl[j - 1] + cr[s - j];
+                let better = c < spread[s];
+                spread[s] = if better { c } else { spread[s] };
+                split[s] = if better { j as u8 } else { split[s] };
+            }
         }
-        let keep = sa + p.cost[f - p.off] + p.cost[g - p.off];
-        if count <= opts.max_leaf && as_leaf <= keep {
-            p.cost[k] = as_leaf;
+        let spread = |slots: usize| spread[slots - 1];
+        // In one slot: a leaf, or a wide node of its own over eight slots.
+        let inner = sa + spread(WIDTH);
+        if fits && as_leaf <= inner {
+            // A leaf is never spread over several slots, though the SAH often says two
+            // smaller leaves cost less: it counts a block by its box's area whatever its
+            // fill, and spread leaves measured slower (more, emptier blocks; see
+            // `WideOptions`).
             p.leaf[k] = true;
-        } else {
-            p.cost[k] = keep;
-            p.leaf[k] = false;
+            return Ok([as_leaf; WIDTH]);
         }
-        Ok(())
+        let mut cost = [inner; WIDTH];
+        for slots in 2..=WIDTH {
+            if inner <= spread(slots) {
+                split[0] |= 1 << (slots - 1);
+            } else {
+                cost[slots - 1] = spread(slots);
+            }
+        }
+        p.split[k] = split;
+        p.leaf[k] = false;
+        Ok(cost)
     }
 }
 
@@ -300,8 +409,8 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         .into_par_iter()
         .map(|i| bvh.hulls.surface_area(i))
         .collect_into_vec(&mut areas);
-    let (ranges, leaf, boxes) = leaf_choice(bvh, &areas, opts)?;
-    let (plans, block_src) = plan(bvh, &areas, &leaf, &ranges);
+    let (ranges, leaf, boxes, split) = leaf_choice(bvh, &areas, opts)?;
+    let (plans, block_src) = plan(bvh, &leaf, &ranges, &split);
     let fill = |&(first, n): &(u32, u32)| {
         let mut block = TriBlock::EMPTY;
         let mut prims = [u32::MAX; LANES];
@@ -331,15 +440,28 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     })
 }
 
-/// The wide nodes' children (binary nodes, each wide node opening its largest inner
-/// children until it has eight) and each leaf block's first triangle and count.
+/// The wide nodes' children (binary nodes, as the SAH's split table spreads each wide
+/// node's subtree over its eight slots) and each leaf block's first triangle and count.
 fn plan(
     bvh: &Bvh,
-    areas: &[f32],
     leaf: &[bool],
     ranges: &[(u32, u32)],
+    split: &[Split],
 ) -> (Vec<Plan>, Vec<(u32, u32)>) {
-    let area = |i: u32| areas[i as usize];
+    // Binary node b's subtree over `slots` slots, appended to `o`. Each step down leaves
+    // fewer slots, so this recurses at most eight deep.
+    fn spread(bvh: &Bvh, leaf: &[bool], split: &[Split], b: u32, slots: usize, o: &mut Opened) {
+        let s = &split[b as usize];
+        if slots == 1 || leaf[b as usize] || s[0] & (1 << (slots - 1)) != 0 {
+            o.kids[o.len] = b;
+            o.len += 1;
+        } else {
+            let j = s[slots - 1] as usize;
+            let first = bvh.nodes[b as usize].first;
+            spread(bvh, leaf, split, first, j, o);
+            spread(bvh, leaf, split, first + 1, slots - j, o);
+        }
+    }
 
     // Topology, root first; a root that is a leaf becomes a node with one leaf child.
     // Breadth first: a node's number, handed out when its parent is planned, is its
@@ -348,27 +470,16 @@ fn plan(
     // hierarchy), then numbers and blocks are handed out in order, as a queue would.
     let open = |b: u32| -> Opened {
         let mut o = Opened {
-            kids: [0; WIDTH],
+            kids: [b; WIDTH],
             len: 1,
             spans: [(0, 0); WIDTH],
         };
-        o.kids[0] = b;
         if !leaf[b as usize] {
-            let n = bvh.nodes[b as usize];
-            o.kids[0] = n.first;
-            o.kids[1] = n.first + 1;
-            o.len = 2;
-            while o.len < WIDTH {
-                let kids = &o.kids;
-                let open = (0..o.len)
-                    .filter(|&k| !leaf[kids[k] as usize])
-                    .max_by(|&x, &y| area(kids[x]).total_cmp(&area(kids[y])));
-                let Some(k) = open else { break };
-                let n = bvh.nodes[o.kids[k] as usize];
-                o.kids[k] = n.first;
-                o.kids[o.len] = n.first + 1;
-                o.len += 1;
-            }
+            let first = bvh.nodes[b as usize].first;
+            let j = split[b as usize][WIDTH - 1] as usize;
+            o.len = 0;
+            spread(bvh, leaf, split, first, j, &mut o);
+            spread(bvh, leaf, split, first + 1, WIDTH - j, &mut o);
         }
         for k in 0..o.len {
             let c = o.kids[k] as usize;
@@ -685,7 +796,7 @@ fn round_up(x: f64) -> f32 {
 mod tests {
     use super::*;
     use crate::mesh::{corrugated_roof, random_soup, Mesh, RoofParams};
-    use crate::{build, BuildOptions, Builder, HullKind};
+    use crate::{build, BuildOptions, Builder, HullKind, Node};
 
     fn areas(bvh: &Bvh) -> Vec<f32> {
         (0..bvh.nodes.len())
@@ -717,6 +828,112 @@ mod tests {
         }
     }
 
+    /// The collapse's SAH cost (each wide node its binary node's area, each leaf its area
+    /// times its blocks times `tri_cost`) equals the least cost over every way of choosing
+    /// leaves and children, found by enumerating all of them on small hierarchies.
+    #[test]
+    fn collapse_is_sah_optimal() {
+        /// Least cost of node `n` in one slot, and whether it is a leaf, by enumeration.
+        fn best(bvh: &Bvh, a: &[f32], o: &WideOptions, n: u32) -> (f64, bool) {
+            let node = bvh.nodes[n as usize];
+            let count = count(bvh, n);
+            let as_leaf = (o.tri_cost * count.div_ceil(4) as f32 * a[n as usize]) as f64;
+            if node.is_leaf() {
+                return (as_leaf, true);
+            }
+            let inner = a[n as usize] as f64
+                + cuts(bvh, a, o, node.first)
+                    .iter()
+                    .flat_map(|l| {
+                        cuts(bvh, a, o, node.first + 1)
+                            .into_iter()
+                            .map(move |r| (l.clone(), r))
+                    })
+                    .filter(|(l, r)| l.len() + r.len() <= WIDTH)
+                    .map(|(l, r)| {
+                        l.iter()
+                            .chain(&r)
+                            .map(|&c| best(bvh, a, o, c).0)
+                            .sum::<f64>()
+                    })
+                    .fold(f64::INFINITY, f64::min);
+            if count <= o.max_leaf && as_leaf <= inner {
+                (as_leaf, true)
+            } else {
+                (inner, false)
+            }
+        }
+        /// Every set of at most eight nodes that `n` may be replaced by: itself, or (if it
+        /// is not a leaf) a set for each child.
+        fn cuts(bvh: &Bvh, a: &[f32], o: &WideOptions, n: u32) -> Vec<Vec<u32>> {
+            let mut out = vec![vec![n]];
+            if !best(bvh, a, o, n).1 {
+                let f = bvh.nodes[n as usize].first;
+                for l in cuts(bvh, a, o, f) {
+                    for r in cuts(bvh, a, o, f + 1) {
+                        if l.len() + r.len() <= WIDTH {
+                            out.push([l.clone(), r].concat());
+                        }
+                    }
+                }
+            }
+            out
+        }
+        fn count(bvh: &Bvh, n: u32) -> u32 {
+            let node = bvh.nodes[n as usize];
+            if node.is_leaf() {
+                node.count
+            } else {
+                count(bvh, node.first) + count(bvh, node.first + 1)
+            }
+        }
+        let mut checked = 0;
+        for seed in 0..6 {
+            let mesh = random_soup(14 + 2 * seed as usize, seed, 4.0, 1.5);
+            for (b, h) in [
+                (Builder::Ploc, HullKind::Obb),
+                (Builder::Ploc, HullKind::Aabb),
+                (Builder::Sah, HullKind::Aabb),
+            ] {
+                let bvh = build(&mesh, &BuildOptions::new(b, h)).unwrap();
+                let a = areas(&bvh);
+                for (max_leaf, tri_cost) in [(4, 1.0), (8, 1.0), (8, 0.3), (2, 3.0)] {
+                    let o = WideOptions {
+                        max_leaf,
+                        tri_cost,
+                        ..Default::default()
+                    };
+                    let (ranges, leaf, _, split) = leaf_choice(&bvh, &a, &o).unwrap();
+                    let (plans, _) = plan(&bvh, &leaf, &ranges, &split);
+                    let got: f64 = plans
+                        .iter()
+                        .map(|p| {
+                            let root_leaf = p.len == 1 && leaf[p.kids[0] as usize];
+                            let own = if root_leaf {
+                                0.0
+                            } else {
+                                a[p.bin as usize] as f64
+                            };
+                            own + p.kids[..p.len]
+                                .iter()
+                                .filter(|&&k| leaf[k as usize])
+                                .map(|&k| best(&bvh, &a, &o, k).0)
+                                .sum::<f64>()
+                        })
+                        .sum();
+                    let want = best(&bvh, &a, &o, 0).0;
+                    assert!(
+                        (got - want).abs() <= 1e-5 * want,
+                        "{b}+{h}, seed {seed}, leaves ≤ {max_leaf}, block cost {tri_cost}: \
+                         collapse costs {got}, the best {want}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 72);
+    }
+
     /// A node inside a parallel run that points outside it makes the pass fall back to
     /// the sequential one, which refuses the hierarchy with the same error.
     #[test]
@@ -740,6 +957,41 @@ mod tests {
         );
     }
 
+    /// A hierarchy whose inner nodes share children (a node with two parents, which
+    /// `Bvh::validate` refuses but a caller may still hand over) is refused promptly,
+    /// however many paths the sharing makes.
+    #[test]
+    fn shared_children_are_refused() {
+        let mesh = random_soup(3000, 11, 10.0, 0.5);
+        let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Aabb)).unwrap();
+        let opts = WideOptions::default();
+        let a = areas(&bvh);
+        // A ladder 60 levels deep whose two rungs share their children: 2^60 paths.
+        let mut dag = bvh.clone();
+        let levels = 60;
+        dag.nodes[0] = Node { first: 1, count: 0 };
+        for l in 0..levels {
+            for side in 0..2 {
+                dag.nodes[2 * l + 1 + side] = if l + 1 == levels {
+                    Node {
+                        first: side as u32,
+                        count: 1,
+                    }
+                } else {
+                    Node {
+                        first: 2 * l as u32 + 3,
+                        count: 0,
+                    }
+                };
+            }
+        }
+        for task in [usize::MAX / 4, 200] {
+            let e = leaf_choice_by(&dag, &a, &opts, task).unwrap_err();
+            assert!(e.contains("not stored in one run"), "{e}");
+        }
+        assert!(WideBvh::new(&dag, &opts).is_err());
+    }
+
     /// The frame rule's sampled first estimate settles an axis aligned case and leaves
     /// an oriented one to the exact sums, and either way gives the exact rule's frames.
     #[test]
@@ -749,8 +1001,8 @@ mod tests {
         for (mesh, settles) in [(random_soup(6000, 5, 10.0, 0.5), true), (roof, false)] {
             let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
             let a = areas(&bvh);
-            let (ranges, leaf, _) = leaf_choice(&bvh, &a, &opts).unwrap();
-            let (plans, _) = plan(&bvh, &a, &leaf, &ranges);
+            let (ranges, leaf, _, split) = leaf_choice(&bvh, &a, &opts).unwrap();
+            let (plans, _) = plan(&bvh, &leaf, &ranges, &split);
             let c = bvh.bounds.center();
             let rc = opts.rotation_cost;
             let (exact, by_sample) = choose_frames_by(&bvh, c, &plans, &ranges, rc, plans.len(), 1);

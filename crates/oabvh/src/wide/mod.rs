@@ -1,16 +1,17 @@
 //! The tracing form of a hierarchy: 8-wide nodes whose eight child boxes share one frame,
 //! with SAH-chosen leaves of several triangles.
 //!
-//! A binary [`Bvh`] is collapsed: each wide node takes a binary node and opens its largest
-//! inner descendants until it has eight children; subtrees that the SAH says are cheaper
-//! as one leaf (at most [`WideOptions::max_leaf`] triangles) become leaves. Each wide node
+//! A binary [`Bvh`] is collapsed by the SAH: which binary subtrees become leaves (at most
+//! [`WideOptions::max_leaf`] triangles) and which binary nodes become a wide node's
+//! children is chosen to minimise the estimated cost of the whole wide hierarchy, by a
+//! dynamic programme over the binary one (the optimal collapse). Each wide node
 //! has one rotation (for oriented hierarchies) chosen from its binary node's own oriented
 //! box, the axis aligned frame and its children's frames by the estimated surface area of
 //! the eight child boxes — unless, over the whole hierarchy, the axis aligned frame would
 //! cost little more area ([`WideOptions::rotation_cost`]), in which case every node is
 //! axis aligned and the ray is never rotated; the boxes are then fitted exactly to the
-//! children's vertices in that frame. A ray is rotated once per node and its eight child boxes are tested together
-//! with SIMD (four-lane groups); a leaf's triangles are stored and tested four at a time
+//! children's vertices in that frame. A ray is rotated once per node and its eight child
+//! boxes are tested together with SIMD (four-lane groups); a leaf's triangles are stored and tested four at a time
 //! (see [`TriBlock`]).
 
 mod blocks;
@@ -28,11 +29,16 @@ use glam::{DVec3, Vec3, Vec3A};
 /// How a binary hierarchy is collapsed into a wide one.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WideOptions {
-    /// Most triangles in one leaf (1 to 16).
+    /// Most triangles in one leaf (1 to 16). The default, 8 (two blocks), traced within
+    /// −1 to +4 % of 4 (one block) on sponza, sibenik and dragon, and 16 no differently.
     pub max_leaf: u32,
     /// Cost of testing one block of up to four triangles (one SIMD test, see
-    /// [`TriBlock`]) relative to one binary node (two child boxes) in the SAH that
-    /// decides which subtrees become leaves.
+    /// [`TriBlock`]) relative to visiting one wide node (its eight child boxes) in the
+    /// SAH that shapes the collapse. A subtree chosen as one leaf stays one leaf, though
+    /// the SAH would often rather spread its two halves over two child slots as two
+    /// leaves: it prices a block by its box's area, not by how full it is, and spread
+    /// leaves traced 4–7 % slower on sponza, bunny and curtains, with 33–46 % more,
+    /// emptier blocks.
     pub tri_cost: f32,
     /// How much more a visit of a rotated node costs than one of an axis aligned node
     /// (rotating the ray, 1/d per node): oriented frames are kept only if, summed over
@@ -47,7 +53,7 @@ pub struct WideOptions {
 impl Default for WideOptions {
     fn default() -> Self {
         Self {
-            max_leaf: 4,
+            max_leaf: 8,
             tri_cost: 1.0,
             rotation_cost: 0.2,
         }
