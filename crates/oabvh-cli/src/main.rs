@@ -155,8 +155,9 @@ struct TraceArgs {
     common: Common,
     #[command(flatten)]
     tuning: Tuning,
-    /// Use a hierarchy saved by `oabvh build -o` instead of building one
-    #[arg(long)]
+    /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
+    /// how it was built, so --builder, --hull and --ploc-radius are refused beside it)
+    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius"])]
     bvh: Option<PathBuf>,
     /// Write hits here instead of stdout
     #[arg(short = 'o', long = "output")]

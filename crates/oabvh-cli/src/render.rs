@@ -75,8 +75,9 @@ pub struct RenderArgs {
     /// Trace on the GPU (wgpu; Vulkan, Metal or DX12)
     #[arg(long)]
     gpu: bool,
-    /// Use a hierarchy saved by `oabvh build -o` instead of building one
-    #[arg(long)]
+    /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
+    /// how it was built, so --builder, --hull and --ploc-radius are refused beside it)
+    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius"])]
     bvh: Option<PathBuf>,
     /// Print one JSON line of figures instead of the summary
     #[arg(long)]

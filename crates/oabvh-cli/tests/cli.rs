@@ -217,6 +217,8 @@ fn saved_hierarchy_traces_the_same() {
     );
     let ray_file = tmp("one_ray.txt");
     std::fs::write(&ray_file, "0 20 0 0 -1 0\n0 0 30 0 0 -1\n").unwrap();
+    let teapot_path = teapot();
+    let png = tmp("refused.png");
     let a = oabvh(&["trace", &teapot(), "--rays", ray_file.to_str().unwrap()]);
     let b = oabvh(&[
         "trace",
@@ -229,6 +231,27 @@ fn saved_hierarchy_traces_the_same() {
     assert!(a.status.success() && b.status.success());
     assert_eq!(a.stdout, b.stdout);
     assert!(!String::from_utf8_lossy(&a.stdout).starts_with("-1"));
+    // The file says how it was built: build settings beside it are refused, not ignored.
+    for flag in [
+        ["--builder", "sah"],
+        ["--hull", "aabb"],
+        ["--ploc-radius", "2"],
+    ] {
+        for cmd in ["trace", "render"] {
+            let mut args = vec![cmd, &teapot_path];
+            if cmd == "trace" {
+                args.extend(["--rays", ray_file.to_str().unwrap()]);
+            } else {
+                args.extend(["-o", png.to_str().unwrap()]);
+            }
+            args.extend(["--bvh", bvh_file.to_str().unwrap()]);
+            args.extend(flag);
+            let out = oabvh(&args);
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{cmd} {flag:?}: {err}");
+            assert!(err.contains("--bvh") && err.contains(flag[0]), "{err}");
+        }
+    }
 }
 
 #[test]

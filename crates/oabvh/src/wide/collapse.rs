@@ -7,9 +7,10 @@
 //! eight slots), or more slots by splitting its two children's between them — computed
 //! bottom-up with the split that gives it, then read top-down (the optimal collapse of
 //! Ylitie, Karras and Laine, "Efficient Incoherent Ray Traversal on GPUs Through
-//! Compressed Wide BVHs", 2017, with leaves counted in blocks). A greedy collapse, which
-//! opened each wide node's largest inner descendants until it had eight, gave 4.4–4.5
-//! children per node where this gives 5.5–6.5, and traced 1–13 % slower.
+//! Compressed Wide BVHs", 2017, with leaves counted in blocks). The greedy collapse it
+//! replaced, which opened each wide node's largest inner descendants until it had eight,
+//! gave 4.4–4.5 children per node where this gives 5.5–6.5, and its hierarchies traced
+//! diffuse rays 2–13 % slower on the five shared meshes (`examples/collapse_sweep.rs`).
 
 use super::{
     leaf_ref, FrameColumns, TriBlock, WideBvh, WideNode, WideOptions, GROUPS, LANES, MAX_LEAF,
@@ -304,8 +305,9 @@ impl ChoicePass<'_> {
         let count = p.range[k].1 - p.range[k].0;
         let as_leaf = opts.tri_cost * count.div_ceil(LANES as u32) as f32 * sa;
         let fits = count <= opts.max_leaf;
-        // A leaf costs at most the node's own area here, which a wide node of its own
-        // costs at least: a leaf, without the spread below (most small subtrees).
+        // Where the leaf costs no more than the node's own area (one block at `tri_cost`
+        // ≤ 1: most small subtrees), a wide node of its own, which costs that area and
+        // more, cannot win: a leaf, without the spread below.
         let (cl, cr) = match kids {
             Some(kids) if !(fits && as_leaf <= sa) => kids,
             _ => {

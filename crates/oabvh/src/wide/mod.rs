@@ -11,8 +11,8 @@
 //! cost little more area ([`WideOptions::rotation_cost`]), in which case every node is
 //! axis aligned and the ray is never rotated; the boxes are then fitted exactly to the
 //! children's vertices in that frame. A ray is rotated once per node and its eight child
-//! boxes are tested together with SIMD (four-lane groups); a leaf's triangles are stored and tested four at a time
-//! (see [`TriBlock`]).
+//! boxes are tested together with SIMD (four-lane groups); a leaf's triangles are stored
+//! and tested four at a time (see [`TriBlock`]).
 
 mod blocks;
 mod collapse;
