@@ -800,6 +800,13 @@ mod tests {
     use crate::mesh::{corrugated_roof, random_soup, Mesh, RoofParams};
     use crate::{build, BuildOptions, Builder, HullKind, Node};
 
+    /// The builder and hull pairs the tests collapse.
+    const KINDS: [(Builder, HullKind); 3] = [
+        (Builder::Ploc, HullKind::Obb),
+        (Builder::Ploc, HullKind::Aabb),
+        (Builder::Sah, HullKind::Aabb),
+    ];
+
     fn areas(bvh: &Bvh) -> Vec<f32> {
         (0..bvh.nodes.len())
             .map(|i| bvh.hulls.surface_area(i))
@@ -812,11 +819,7 @@ mod tests {
     fn parallel_leaf_choice_matches_the_sequential_pass() {
         let opts = WideOptions::default();
         for mesh in [Mesh::embedded(), random_soup(6000, 7, 10.0, 0.5)] {
-            for (b, h) in [
-                (Builder::Ploc, HullKind::Obb),
-                (Builder::Ploc, HullKind::Aabb),
-                (Builder::Sah, HullKind::Aabb),
-            ] {
+            for (b, h) in KINDS {
                 let bvh = build(&mesh, &BuildOptions::new(b, h)).unwrap();
                 let a = areas(&bvh);
                 let seq = leaf_choice_by(&bvh, &a, &opts, usize::MAX / 4).unwrap();
@@ -892,11 +895,7 @@ mod tests {
         let mut checked = 0;
         for seed in 0..6 {
             let mesh = random_soup(14 + 2 * seed as usize, seed, 4.0, 1.5);
-            for (b, h) in [
-                (Builder::Ploc, HullKind::Obb),
-                (Builder::Ploc, HullKind::Aabb),
-                (Builder::Sah, HullKind::Aabb),
-            ] {
+            for (b, h) in KINDS {
                 let bvh = build(&mesh, &BuildOptions::new(b, h)).unwrap();
                 let a = areas(&bvh);
                 for (max_leaf, tri_cost) in [(4, 1.0), (8, 1.0), (8, 0.3), (2, 3.0)] {
