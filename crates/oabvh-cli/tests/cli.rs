@@ -219,10 +219,10 @@ fn saved_hierarchy_traces_the_same() {
     std::fs::write(&ray_file, "0 20 0 0 -1 0\n0 0 30 0 0 -1\n").unwrap();
     let teapot_path = teapot();
     let png = tmp("refused.png");
-    let a = oabvh(&["trace", &teapot(), "--rays", ray_file.to_str().unwrap()]);
+    let a = oabvh(&["trace", &teapot_path, "--rays", ray_file.to_str().unwrap()]);
     let b = oabvh(&[
         "trace",
-        &teapot(),
+        &teapot_path,
         "--rays",
         ray_file.to_str().unwrap(),
         "--bvh",

@@ -67,8 +67,8 @@ fn leaf_choice_by(
 ) -> Result<LeafChoice, String> {
     let n = bvh.nodes.len();
     let mut range = huge_vec_of(n, (0u32, 0u32));
-    // Written only for nodes that are not leaves (about one in twelve on dragon):
-    // zeroed pages, not a pass over them.
+    // Written only for nodes that are not leaves (a small share: most nodes lie inside
+    // leaves): zeroed pages, not a pass over them.
     let mut split = vec![[0u8; WIDTH]; n];
     advise_untouched(&split);
     let mut leaf = vec![false; n];
@@ -212,6 +212,14 @@ struct ChoicePass<'a> {
     oriented: bool,
 }
 
+/// Why binary node `i` cannot be collapsed.
+fn layout_error(i: usize) -> String {
+    format!(
+        "wide hierarchy: binary node {i}'s children are out of range or come before it, or \
+         its triangles are not stored in one run (the layout `oabvh::build` makes)"
+    )
+}
+
 /// A subtree's least SAH cost in 1 to 8 slots.
 type Costs = [f32; WIDTH];
 
@@ -245,10 +253,9 @@ impl ChoicePass<'_> {
                 costs.push(self.choose(p, i, Some((cl, cr)))?);
             } else {
                 let f = node.first as usize;
-                // Children after their parent (so the walk ends) and inside `p`; otherwise
-                // `choose` says what is wrong.
+                // Children after their parent (so the walk ends) and inside `p`.
                 if f <= i || f + 1 >= p.off + p.range.len() {
-                    return self.choose(p, i, Some(([0.0; WIDTH], [0.0; WIDTH])));
+                    return Err(layout_error(i));
                 }
                 todo.push((i, true));
                 todo.push((f + 1, false));
@@ -295,11 +302,7 @@ impl ChoicePass<'_> {
             }
             (p.range[f].0, p.range[g].1)
         } else {
-            return Err(format!(
-                "wide hierarchy: binary node {i}'s children are out of range or come before \
-                 it, or its triangles are not stored in one run (the layout `oabvh::build` \
-                 makes)"
-            ));
+            return Err(layout_error(i));
         };
         let sa = self.areas[i];
         let count = p.range[k].1 - p.range[k].0;
