@@ -346,12 +346,16 @@ fn main() {
             .map(|r| base.intersect(r).map(|h| (h.prim, h.t)))
             .collect();
         type Make<'a> = Box<dyn Fn() -> Box<dyn Tracer> + 'a>;
-        let r = BuildOptions::default().ploc_radius;
-        let oab = |b: Builder, h: HullKind, radius: usize| -> Make {
+        let (r, top) = (
+            BuildOptions::default().ploc_radius,
+            BuildOptions::default().ploc_top_split,
+        );
+        let oab = |b: Builder, h: HullKind, radius: usize, top_split: f32| -> Make {
             let m = &mesh;
             Box::new(move || {
                 let opts = BuildOptions {
                     ploc_radius: radius,
+                    ploc_top_split: top_split,
                     ..BuildOptions::new(b, h)
                 };
                 let bvh = build(m, &opts).unwrap();
@@ -378,12 +382,24 @@ fn main() {
             })
         };
         let tracers: Vec<(&str, Make)> = vec![
-            ("oabvh ploc+obb", oab(Builder::Ploc, HullKind::Obb, r)),
-            ("oabvh ploc+aabb", oab(Builder::Ploc, HullKind::Aabb, r)),
-            // The fastest AABB build: PLOC searching two neighbours on each side.
-            ("oabvh ploc+aabb r2", oab(Builder::Ploc, HullKind::Aabb, 2)),
-            ("oabvh sah+aabb", oab(Builder::Sah, HullKind::Aabb, r)),
-            ("oabvh sah+obb", oab(Builder::Sah, HullKind::Obb, r)),
+            ("oabvh ploc+obb", oab(Builder::Ploc, HullKind::Obb, r, top)),
+            // The default without its top split: agglomerative clustering to the root.
+            (
+                "oabvh ploc+obb t0",
+                oab(Builder::Ploc, HullKind::Obb, r, 0.0),
+            ),
+            (
+                "oabvh ploc+aabb",
+                oab(Builder::Ploc, HullKind::Aabb, r, top),
+            ),
+            // The fastest AABB build: PLOC searching two neighbours on each side, all the
+            // way to the root (the top split costs more than it saves in clustering here).
+            (
+                "oabvh ploc+aabb r2 t0",
+                oab(Builder::Ploc, HullKind::Aabb, 2, 0.0),
+            ),
+            ("oabvh sah+aabb", oab(Builder::Sah, HullKind::Aabb, r, top)),
+            ("oabvh sah+obb", oab(Builder::Sah, HullKind::Obb, r, top)),
             ("embree low", emb(embree3::BuildQuality::LOW)),
             ("embree medium", emb(embree3::BuildQuality::MEDIUM)),
             ("embree high", emb(embree3::BuildQuality::HIGH)),

@@ -147,10 +147,11 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     let mut out = Vec::new();
     if !a.json {
         println!(
-            "SPEC.md ray sets at {0}x{0}, {1} traversal, PLOC radius {2}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
+            "SPEC.md ray sets at {0}x{0}, {1} traversal, PLOC radius {2}, top split {3}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
             a.res,
             a.traversal.name(),
-            a.tuning.ploc_radius
+            a.tuning.ploc_radius,
+            a.tuning.ploc_top_split
         );
         println!();
         println!("| mesh | triangles | builder+hull | build ms | SAH cost | set | rays | node tests | tri tests | Mrays/s 1 thread | Mrays/s {threads} threads |");
@@ -243,6 +244,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                     "depth": stats.depth,
                     "builder": builder.name(),
                     "ploc_radius": a.tuning.ploc_radius,
+                    "ploc_top_split": a.tuning.ploc_top_split,
                     "hull": hull.name(),
                     "build_ms": build_ms,
                     "collapse_ms": collapse_ms,

@@ -116,6 +116,20 @@ pub(crate) struct Tuning {
     #[arg(long, default_value_t = BuildOptions::default().ploc_radius as u32,
           value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub(crate) ploc_radius: u32,
+    /// PLOC: the fraction of the triangle count left as clusters when clustering stops
+    /// and the tree above them is split top-down by binned SAH (0 to 1; 0 clusters to the
+    /// root). The default measured fastest to trace (README, How it works)
+    #[arg(long, default_value_t = BuildOptions::default().ploc_top_split,
+          value_parser = parse_fraction)]
+    pub(crate) ploc_top_split: f32,
+}
+
+/// A number from 0 to 1.
+fn parse_fraction(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(f) if (0.0..=1.0).contains(&f) => Ok(f),
+        _ => Err(format!("'{s}' is not a number from 0 to 1")),
+    }
 }
 
 impl Tuning {
@@ -123,6 +137,7 @@ impl Tuning {
     pub(crate) fn apply(self, opts: BuildOptions) -> BuildOptions {
         BuildOptions {
             ploc_radius: self.ploc_radius as usize,
+            ploc_top_split: self.ploc_top_split,
             ..opts
         }
     }
@@ -156,8 +171,9 @@ struct TraceArgs {
     #[command(flatten)]
     tuning: Tuning,
     /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
-    /// how it was built, so --builder, --hull and --ploc-radius are refused beside it)
-    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius"])]
+    /// how it was built, so --builder, --hull, --ploc-radius and --ploc-top-split are
+    /// refused beside it)
+    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split"])]
     bvh: Option<PathBuf>,
     /// Write hits here instead of stdout
     #[arg(short = 'o', long = "output")]
@@ -252,6 +268,7 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
             "hull": a.common.hull.name(),
             "builder": a.common.builder.name(),
             "ploc_radius": a.tuning.ploc_radius,
+            "ploc_top_split": a.tuning.ploc_top_split,
             "threads": threads,
         });
         println!("{v}");

@@ -104,6 +104,51 @@ fn ploc_radius_sets_the_search_window() {
     );
 }
 
+/// `--ploc-top-split` reaches the builder: the JSON reports it, 0 (clustering to the root)
+/// and 1 (the split over single triangles) build other trees than the default, and values
+/// outside 0 to 1 are refused with a message.
+#[test]
+fn ploc_top_split_reaches_the_builder() {
+    let t = teapot();
+    let built = |extra: &[&str]| {
+        let mut args = vec!["build", "--json", &t];
+        args.extend_from_slice(extra);
+        let out = oabvh(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (
+            v["ploc_top_split"].as_f64().unwrap(),
+            v["sah_cost"].as_f64().unwrap(),
+        )
+    };
+    let default = built(&[]);
+    assert_eq!(default.0, 0.25);
+    assert_eq!(default, built(&["--ploc-top-split", "0.25"]));
+    let (none, all) = (
+        built(&["--ploc-top-split", "0"]),
+        built(&["--ploc-top-split", "1"]),
+    );
+    assert_eq!((none.0, all.0), (0.0, 1.0));
+    assert!(
+        none.1 != default.1 && all.1 != default.1,
+        "top splits 0, 0.25 and 1 gave SAH costs {}, {} and {}",
+        none.1,
+        default.1,
+        all.1
+    );
+    for bad in ["1.5", "-0.1", "half", "NaN"] {
+        let flag = format!("--ploc-top-split={bad}");
+        let out = oabvh(&["build", &t, &flag]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains("from 0 to 1"), "{bad}: {err}");
+    }
+}
+
 #[test]
 fn build_prints_a_summary() {
     let out = oabvh(&["build", &teapot()]);
@@ -236,6 +281,7 @@ fn saved_hierarchy_traces_the_same() {
         ["--builder", "sah"],
         ["--hull", "aabb"],
         ["--ploc-radius", "2"],
+        ["--ploc-top-split", "0"],
     ] {
         for cmd in ["trace", "render"] {
             let mut args = vec![cmd, &teapot_path];

@@ -76,3 +76,66 @@ fn progress_is_reported_in_order_and_ends_at_one() {
         assert!(v.iter().all(|f| (0.0..=1.0).contains(f)));
     }
 }
+
+/// The reference builder clusters to the root whatever `ploc_top_split` says (it is the
+/// exact agglomerative clustering the PLOC results are judged by).
+#[test]
+fn reference_ignores_the_top_split() {
+    let m = random_soup(400, 9, 5.0, 0.8);
+    let tree = |f: f32| {
+        build(
+            &m,
+            &BuildOptions {
+                ploc_top_split: f,
+                ..BuildOptions::new(Builder::Reference, HullKind::Obb)
+            },
+        )
+        .unwrap()
+    };
+    let (a, b) = (tree(0.0), tree(0.5));
+    assert_eq!(a.nodes, b.nodes);
+    assert_eq!(a.prim_ids, b.prim_ids);
+    assert_eq!(a.sah_cost(), b.sah_cost());
+}
+
+/// Why the default splits PLOC's top: on the small bunny's and the corrugated roof's
+/// diffuse rays its hierarchy needs fewer node and triangle tests than clustering to the
+/// root, for both hulls (the figures are deterministic; the README has the comparison on
+/// the shared meshes).
+#[test]
+fn top_split_needs_fewer_tests_than_clustering_to_the_root() {
+    use oabvh::rays::standard_rays;
+    use oabvh::{Counters, WideBvh};
+    let bunny = Mesh::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/bunny-small.obj"
+    )))
+    .unwrap();
+    let roof = corrugated_roof(RoofParams::default());
+    for (m, hull) in [&bunny, &roof]
+        .into_iter()
+        .flat_map(|m| [(m, HullKind::Obb), (m, HullKind::Aabb)])
+    {
+        let tests = |f: f32| {
+            let opts = BuildOptions {
+                ploc_top_split: f,
+                ..BuildOptions::new(Builder::Ploc, hull)
+            };
+            let bvh = build(m, &opts).unwrap();
+            let rays = standard_rays("diffuse", m, &bvh, 64).unwrap();
+            let w = WideBvh::from_bvh(&bvh).unwrap();
+            let mut c = Counters::default();
+            for r in &rays {
+                w.intersect_with(r, &mut c);
+            }
+            (c.node_tests + c.tri_tests) as f64 / c.rays as f64
+        };
+        let (split, clustered) = (tests(BuildOptions::default().ploc_top_split), tests(0.0));
+        let said = format!(
+            "{} {hull}: {split:.1} tests per ray with the top split, {clustered:.1} without",
+            m.name
+        );
+        assert!(split < clustered, "{said}");
+        eprintln!("{said}");
+    }
+}

@@ -32,6 +32,27 @@ fn corrugated_roof_matches_brute_force() {
     check_against_brute(&m, &rays_for(&m, 100_000), &ALL_CONFIGS);
 }
 
+/// PLOC with its top split at other fractions than the default (0: clustering to the
+/// root; 1: the split over single triangles) on both hulls.
+#[test]
+fn ploc_top_split_fractions_match_brute_force() {
+    let opts: Vec<oabvh::BuildOptions> = [0.0, 0.05, 1.0]
+        .into_iter()
+        .flat_map(|f| {
+            [oabvh::HullKind::Obb, oabvh::HullKind::Aabb].map(|h| oabvh::BuildOptions {
+                ploc_top_split: f,
+                ..oabvh::BuildOptions::new(oabvh::Builder::Ploc, h)
+            })
+        })
+        .collect();
+    for m in [
+        corrugated_roof(RoofParams::default()),
+        random_soup(3000, 13, 10.0, 1.5),
+    ] {
+        check_options_against_brute(&m, &rays_for(&m, 30_000), &opts);
+    }
+}
+
 /// Tracing a subtree answers exactly as brute force over that subtree's triangles, and the
 /// climb-out counts never exceed the totals (and are zero for rays that miss).
 #[test]

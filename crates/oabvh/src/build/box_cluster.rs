@@ -7,8 +7,11 @@
 //! there).
 
 use super::box_search::{self, BoxColumns};
-use super::cluster::{child, chunk_counts, fate, leaf_hulls, split_lengths, Fate, CHUNK};
+use super::cluster::{
+    child, chunk_counts, fate, leaf_hulls, split_lengths, subtree_counts, Fate, CHUNK,
+};
 use super::fit::Fitter;
+use super::top_split::{split_top, Below, Item};
 use super::tree::BuildTree;
 use super::BuildOptions;
 use crate::memory::huge_vec_of;
@@ -77,7 +80,8 @@ pub(crate) fn cluster<F: Fitter>(
     let mut nn = huge_vec_of(n, 0u32);
     let mut made = 0;
     let mut m = n;
-    while m > 1 {
+    let stop = opts.top_clusters(n);
+    while m > stop {
         let r = radius.clamp(1, m - 1);
         nn[..m]
             .par_chunks_mut(CHUNK)
@@ -160,11 +164,49 @@ pub(crate) fn cluster<F: Fitter>(
         m = kept;
         opts.report(1.0 - (kept - 1) as f32 / (n.max(2) - 1) as f32);
     }
+    let root = if m == 1 {
+        ids[0]
+    } else {
+        // The top, split over the clusters left (their shapes rebuilt from the columns).
+        let count = subtree_counts(n, &children[..made]);
+        let shapes: Vec<F::Shape> = (0..m)
+            .map(|i| {
+                let (lo, hi) = cols.get(i);
+                f.box_with_corners(lo, hi).expect("box shapes have corners")
+            })
+            .collect();
+        let mut items: Vec<Item> = (0..m)
+            .map(|i| {
+                let (lo, hi) = cols.get(i);
+                Item {
+                    lo: lo.into(),
+                    hi: hi.into(),
+                    id: ids[i],
+                    slot: i as u32,
+                    count: count[ids[i] as usize],
+                }
+            })
+            .collect();
+        let (below, above) = hulls.split_at_mut(n + made);
+        let below = Below {
+            f,
+            tris,
+            shapes: &shapes,
+            hulls: below,
+            first_id: (n + made) as u32,
+        };
+        split_top(
+            &below,
+            &mut items,
+            &mut children[made..],
+            &mut above[..m - 1],
+        )
+    };
     BuildTree {
         n,
         children,
         hulls,
-        root: ids[0],
+        root,
         children_first: true,
     }
 }

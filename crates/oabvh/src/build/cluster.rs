@@ -9,6 +9,7 @@
 //! independent of the thread count.
 
 use super::fit::{Child, Fitter};
+use super::top_split::{split_top, Below, Item};
 use super::tree::BuildTree;
 use super::BuildOptions;
 use crate::memory::{huge_vec, huge_vec_of};
@@ -308,7 +309,12 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
     // a tenth of the clusters), not filled for the most it could (half).
     let mut new_children: Vec<[u32; 2]> = huge_vec(n / 2);
     let mut new_hulls: Vec<F::Hull> = huge_vec(n / 2);
-    while slot.len() > 1 {
+    // The reference builder clusters to the root; PLOC leaves its top to the split.
+    let stop = match search {
+        Search::Window(_) => opts.top_clusters(n),
+        Search::All => 1,
+    };
+    while slot.len() > stop {
         let m = slot.len();
         let nn = nearest(f, &shapes, &slot, search);
         let counts = chunk_counts(&nn);
@@ -425,11 +431,53 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
         next_slot.resize(kept.max(1), 0);
         opts.report(1.0 - (kept - 1) as f32 / (n.max(2) - 1) as f32);
     }
+    let root = if slot.len() == 1 {
+        slot_id[slot[0] as usize]
+    } else {
+        let count = subtree_counts(n, &children);
+        let mut items: Vec<Item> = slot
+            .iter()
+            .map(|&s| {
+                let id = slot_id[s as usize];
+                let b = f.bounds(&shapes[s as usize]);
+                Item {
+                    lo: b.min.into(),
+                    hi: b.max.into(),
+                    id,
+                    slot: s,
+                    count: count[id as usize],
+                }
+            })
+            .collect();
+        let made = children.len();
+        let top = items.len() - 1;
+        children.resize(made + top, [0; 2]);
+        hulls.resize(n + made + top, F::Hull::default());
+        let (below, above) = hulls.split_at_mut(n + made);
+        let below = Below {
+            f,
+            tris,
+            shapes: &shapes,
+            hulls: below,
+            first_id: (n + made) as u32,
+        };
+        split_top(&below, &mut items, &mut children[made..], above)
+    };
     BuildTree {
         n,
         children,
         hulls,
-        root: slot_id[slot[0] as usize],
+        root,
         children_first: true,
     }
+}
+
+/// Triangles under every node of a tree whose nodes come after their children
+/// (node `n + i` has children `children[i]`).
+pub(crate) fn subtree_counts(n: usize, children: &[[u32; 2]]) -> Vec<u32> {
+    let mut count = huge_vec_of(n + children.len(), 1u32);
+    for (i, &[a, b]) in children.iter().enumerate() {
+        count[n + i] = count[a as usize] + count[b as usize];
+    }
+    count
 }

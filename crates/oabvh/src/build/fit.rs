@@ -41,6 +41,8 @@ pub(crate) trait Fitter: Sync {
     fn box_with_corners(&self, _lo: [f32; 3], _hi: [f32; 3]) -> Option<Self::Shape> {
         None
     }
+    /// The axis aligned box of a shape.
+    fn bounds(&self, shape: &Self::Shape) -> Aabb;
     /// The final hull of a node whose subtree's shape is `merged`.
     fn parent_hull(
         &self,
@@ -105,6 +107,12 @@ impl Fitter for AabbFitter {
             min: lo.into(),
             max: hi.into(),
         })
+    }
+    fn bounds(&self, s: &AabbShape) -> Aabb {
+        Aabb {
+            min: s.min.into(),
+            max: s.max.into(),
+        }
     }
     fn parent_hull(&self, merged: &AabbShape, _: Child<Aabb>, _: Child<Aabb>) -> Aabb {
         Aabb {
@@ -267,6 +275,14 @@ impl Fitter for ObbFitter {
             }
         }
         2.0 * area[0]
+    }
+
+    fn bounds(&self, s: &FrameExtents) -> Aabb {
+        // Fixed frame 0 is the identity.
+        Aabb {
+            min: Vec3::new(s.lo[0][0], s.lo[1][0], s.lo[2][0]),
+            max: Vec3::new(s.hi[0][0], s.hi[1][0], s.hi[2][0]),
+        }
     }
 
     fn parent_hull(&self, m: &FrameExtents, a: Child<Obb>, b: Child<Obb>) -> Obb {

@@ -10,6 +10,7 @@ mod options;
 mod ploc;
 mod reference;
 mod sah;
+mod top_split;
 mod tree;
 
 pub use options::{BuildOptions, Builder, Progress};

@@ -46,6 +46,9 @@ impl FromStr for Builder {
     }
 }
 
+/// The default [`BuildOptions::ploc_top_split`].
+const TOP_DEFAULT: f32 = 0.25;
+
 /// A callback told the fraction of the build done, from 0 to 1.
 pub type Progress = Arc<dyn Fn(f32) + Send + Sync>;
 
@@ -58,6 +61,12 @@ pub struct BuildOptions {
     pub hull: HullKind,
     /// PLOC: how many neighbours on each side, in Morton order, a cluster looks at.
     pub ploc_radius: usize,
+    /// PLOC: clustering stops when this fraction of the triangle count is left as
+    /// clusters (at most 1), and the tree above them is split top-down by binned SAH over
+    /// their boxes; 0 clusters all the way to the root. The default, 0.25 (clusters of
+    /// four triangles on average), traced the shared meshes' diffuse rays 1.07–1.13× and
+    /// the corrugated roof's 1.24× as fast as 0, at the same OBB build time on dragon.
+    pub ploc_top_split: f32,
     /// OBB: a node keeps the axis aligned frame unless an oriented one has at most this
     /// fraction of its surface area.
     pub obb_keep_aabb_ratio: f32,
@@ -73,6 +82,7 @@ impl Default for BuildOptions {
             builder: Builder::Ploc,
             hull: HullKind::Obb,
             ploc_radius: 8,
+            ploc_top_split: TOP_DEFAULT,
             obb_keep_aabb_ratio: 0.9,
             reference_max_triangles: 20_000,
             progress: None,
@@ -86,6 +96,7 @@ impl fmt::Debug for BuildOptions {
             .field("builder", &self.builder)
             .field("hull", &self.hull)
             .field("ploc_radius", &self.ploc_radius)
+            .field("ploc_top_split", &self.ploc_top_split)
             .field("obb_keep_aabb_ratio", &self.obb_keep_aabb_ratio)
             .field("reference_max_triangles", &self.reference_max_triangles)
             .finish_non_exhaustive()
@@ -100,6 +111,16 @@ impl BuildOptions {
             hull,
             ..Self::default()
         }
+    }
+
+    /// PLOC: how many clusters are left to the top-down split for `n` triangles (1: none).
+    pub(crate) fn top_clusters(&self, n: usize) -> usize {
+        let f = if self.ploc_top_split.is_finite() {
+            self.ploc_top_split.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        ((n as f64 * f as f64).ceil() as usize).clamp(1, n.max(1))
     }
 
     pub(crate) fn report(&self, fraction: f32) {

@@ -59,6 +59,15 @@ pub fn brute_hits(mesh: &Mesh, rays: &[Ray]) -> Vec<Option<Hit>> {
 /// Builds with every config that applies, validates, and checks closest and any hits of
 /// every ray against brute force. Returns how many rays hit.
 pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullKind)]) -> usize {
+    let opts: Vec<BuildOptions> = configs
+        .iter()
+        .map(|&(b, h)| BuildOptions::new(b, h))
+        .collect();
+    check_options_against_brute(mesh, rays, &opts)
+}
+
+/// [`check_against_brute`] with full build options.
+pub fn check_options_against_brute(mesh: &Mesh, rays: &[Ray], options: &[BuildOptions]) -> usize {
     let truth = brute_hits(mesh, rays);
     let hits = truth.iter().filter(|h| h.is_some()).count();
     assert!(
@@ -71,12 +80,12 @@ pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullK
         "{}: every ray hit: the misses go untested",
         mesh.name
     );
-    for &(builder, hull) in configs {
-        let opts = BuildOptions::new(builder, hull);
+    for opts in options {
+        let (builder, hull) = (opts.builder, opts.hull);
         if builder == Builder::Reference && mesh.len() > opts.reference_max_triangles {
             continue;
         }
-        let bvh = build(mesh, &opts).unwrap();
+        let bvh = build(mesh, opts).unwrap();
         bvh.validate(mesh)
             .unwrap_or_else(|e| panic!("{} {builder}+{hull}: {e}", mesh.name));
         let wide = WideBvh::from_bvh(&bvh).unwrap();
@@ -128,15 +137,17 @@ pub fn check_against_brute(mesh: &Mesh, rays: &[Ray], configs: &[(Builder, HullK
             .collect();
         assert!(
             bad.is_empty(),
-            "{} {builder}+{hull}: {} of {} rays differ from brute force, first: {}",
+            "{} {builder}+{hull} (top split {}): {} of {} rays differ from brute force, first: {}",
             mesh.name,
+            opts.ploc_top_split,
             bad.len(),
             rays.len(),
             bad[0]
         );
         eprintln!(
-            "{} {builder}+{hull}: {} rays ({hits} hits) agree with brute force",
+            "{} {builder}+{hull} (top split {}): {} rays ({hits} hits) agree with brute force",
             mesh.name,
+            opts.ploc_top_split,
             rays.len()
         );
     }

@@ -1,0 +1,366 @@
+//! The top of a PLOC tree by top-down binned SAH over its last clusters.
+//!
+//! Clustering by the least merged surface area builds good small subtrees, but as clusters
+//! grow, the greedy pairing joins clusters that a split seeing all of them at once would
+//! keep apart: on the small bunny even the exact agglomerative clustering (the reference
+//! builder) needs 14–20 % more node tests per ray than a binned SAH split. So PLOC stops once its
+//! clusters average a few triangles ([`BuildOptions::ploc_top_split`]) and the tree above
+//! them is split top-down, by the axis aligned boxes of the clusters and their triangle
+//! counts; the hulls of the new nodes are fitted to their whole sets as everywhere else.
+//!
+//! [`BuildOptions::ploc_top_split`]: super::BuildOptions::ploc_top_split
+
+use super::fit::{Child, Fitter};
+use glam::{Vec3, Vec3A};
+
+/// Bins per axis (fewer for small nodes, see [`split`]): split over single triangles,
+/// sponza's diffuse rays needed 75.5, 71.3, 63.4 and 62.7 node tests per ray with 8, 16,
+/// 32 and 64 bins.
+const BINS: usize = 64;
+/// Item counts above which the two halves are split in parallel.
+const PARALLEL_MIN: usize = 4096;
+/// Past this depth splits are at the middle, which bounds the depth by 48 + log2 m.
+const MAX_SAH_DEPTH: usize = 48;
+
+/// One cluster left by the clustering.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Item {
+    /// Its axis aligned box.
+    pub lo: Vec3A,
+    pub hi: Vec3A,
+    /// Its node id.
+    pub id: u32,
+    /// Where its shape is in the shapes given to [`split_top`].
+    pub slot: u32,
+    /// Its triangles.
+    pub count: u32,
+}
+
+/// What the split reads of the tree the clustering left.
+pub(crate) struct Below<'a, F: Fitter> {
+    pub f: &'a F,
+    pub tris: &'a [[Vec3; 3]],
+    /// The clusters' shapes, by [`Item::slot`].
+    pub shapes: &'a [F::Shape],
+    /// Hulls of every node so far (ids below `first_id`).
+    pub hulls: &'a [F::Hull],
+    /// The id of the first node the split makes.
+    pub first_id: u32,
+}
+
+/// Builds the tree over `items` (at least one). Its `items.len() − 1` inner nodes take
+/// ids `first_id..`, each after its descendants, with node `first_id + k`'s children and
+/// hull written to `children[k]` and `hulls[k]`. Returns the root's id.
+pub(crate) fn split_top<F: Fitter>(
+    below: &Below<F>,
+    items: &mut [Item],
+    children: &mut [[u32; 2]],
+    hulls: &mut [F::Hull],
+) -> u32 {
+    assert!(!items.is_empty() && children.len() == items.len() - 1);
+    assert_eq!(hulls.len(), children.len());
+    build(below, items, 0, children, hulls, 0).0
+}
+
+/// The subtree over `items`, its inner nodes at offsets `base..` of the top's (the root
+/// last). Returns its root's id, shape and hull.
+fn build<F: Fitter>(
+    ctx: &Below<F>,
+    items: &mut [Item],
+    base: usize,
+    children: &mut [[u32; 2]],
+    hulls: &mut [F::Hull],
+    depth: usize,
+) -> (u32, F::Shape, F::Hull) {
+    if let [one] = items {
+        return (
+            one.id,
+            ctx.shapes[one.slot as usize],
+            ctx.hulls[one.id as usize],
+        );
+    }
+    let m = items.len();
+    let mid = if depth < MAX_SAH_DEPTH {
+        split(items)
+    } else {
+        None
+    }
+    .unwrap_or(m / 2);
+    let (l, r) = items.split_at_mut(mid);
+    let (lc, rest) = children.split_at_mut(mid - 1);
+    let (rc, own_c) = rest.split_at_mut(r.len() - 1);
+    let (lh, rest) = hulls.split_at_mut(mid - 1);
+    let (rh, own_h) = rest.split_at_mut(r.len() - 1);
+    let rb = base + mid - 1;
+    let ((li, ls, lhull), (ri, rs, rhull)) = if l.len() + r.len() > PARALLEL_MIN {
+        rayon::join(
+            || build(ctx, l, base, lc, lh, depth + 1),
+            || build(ctx, r, rb, rc, rh, depth + 1),
+        )
+    } else {
+        (
+            build(ctx, l, base, lc, lh, depth + 1),
+            build(ctx, r, rb, rc, rh, depth + 1),
+        )
+    };
+    let shape = ctx.f.merge(&ls, &rs);
+    let hull = ctx.f.parent_hull(
+        &shape,
+        Child {
+            hull: &lhull,
+            tri: ctx.tris.get(li as usize),
+        },
+        Child {
+            hull: &rhull,
+            tri: ctx.tris.get(ri as usize),
+        },
+    );
+    own_c[0] = [li, ri];
+    own_h[0] = hull;
+    (ctx.first_id + (base + m - 2) as u32, shape, hull)
+}
+
+/// Partitions `items` by the binned split of least `count · area` and returns how many
+/// go first, or `None` where no split separates them (all centres in one bin).
+fn split(items: &mut [Item]) -> Option<usize> {
+    // Bins for up to as many items (at most BINS): at the small nodes, which are most
+    // nodes, clearing and sweeping 64 bins cost more than the binning.
+    match items.len() {
+        0..=4 => split_in::<4>(items),
+        5..=16 => split_in::<16>(items),
+        _ => split_in::<BINS>(items),
+    }
+}
+
+/// A bin: the box of its items (as SIMD vectors) and their triangle count.
+#[derive(Clone, Copy)]
+struct Bin {
+    lo: Vec3A,
+    hi: Vec3A,
+    count: u32,
+}
+
+impl Bin {
+    const EMPTY: Bin = Bin {
+        lo: Vec3A::INFINITY,
+        hi: Vec3A::NEG_INFINITY,
+        count: 0,
+    };
+
+    #[inline(always)]
+    fn add(&mut self, o: &Bin) {
+        self.lo = self.lo.min(o.lo);
+        self.hi = self.hi.max(o.hi);
+        self.count += o.count;
+    }
+
+    /// Half the surface area (0 for an empty bin).
+    #[inline(always)]
+    fn half_area(&self) -> f32 {
+        let e = (self.hi - self.lo).max(Vec3A::ZERO);
+        e.x * e.y + e.y * e.z + e.z * e.x
+    }
+}
+
+/// [`split`] with `N` bins per axis.
+fn split_in<const N: usize>(items: &mut [Item]) -> Option<usize> {
+    let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+    for c in items.iter() {
+        let c2 = c.lo + c.hi;
+        lo = lo.min(c2);
+        hi = hi.max(c2);
+    }
+    let ext = hi - lo;
+    let scale = Vec3A::select(ext.cmpgt(Vec3A::ZERO), N as f32 / ext, Vec3A::ZERO);
+    let top = Vec3A::splat((N - 1) as f32);
+    // Bin coordinates of an item on all three axes at once (truncated towards zero).
+    let bins_of = |c: &Item| ((c.lo + c.hi - lo) * scale).min(top).as_uvec3();
+    let mut bins = [[Bin::EMPTY; N]; 3];
+    for c in items.iter() {
+        let b = Bin {
+            lo: c.lo,
+            hi: c.hi,
+            count: c.count,
+        };
+        let k = bins_of(c);
+        for axis in 0..3 {
+            bins[axis][k[axis] as usize].add(&b);
+        }
+    }
+    let mut best: Option<(f32, usize, u32)> = None;
+    for (axis, bins) in bins.iter().enumerate() {
+        if ext[axis] <= 0.0 {
+            continue;
+        }
+        // Cost of everything from bin k on.
+        let mut right = [(0f32, 0u32); N];
+        let mut acc = Bin::EMPTY;
+        for k in (1..N).rev() {
+            acc.add(&bins[k]);
+            right[k] = (acc.half_area(), acc.count);
+        }
+        let mut left = Bin::EMPTY;
+        for k in 1..N {
+            left.add(&bins[k - 1]);
+            let (ra, rc) = right[k];
+            if left.count == 0 || rc == 0 {
+                continue;
+            }
+            let cost = left.count as f32 * left.half_area() + rc as f32 * ra;
+            if best.is_none_or(|(c, _, _)| cost < c) {
+                best = Some((cost, axis, k as u32));
+            }
+        }
+    }
+    let (_, axis, boundary) = best?;
+    let mut i = 0;
+    for j in 0..items.len() {
+        if bins_of(&items[j])[axis] < boundary {
+            items.swap(i, j);
+            i += 1;
+        }
+    }
+    Some(i)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::fit::{AabbFitter, Fitter};
+    use crate::geom::Aabb;
+
+    /// Unit triangles at the given x offsets, as leaves (ids = triangle numbers).
+    fn leaves(xs: &[f32]) -> (Vec<[Vec3; 3]>, Vec<Item>, Vec<crate::build::fit::AabbShape>) {
+        let tris: Vec<[Vec3; 3]> = xs
+            .iter()
+            .map(|&x| {
+                [
+                    Vec3::new(x, 0.0, 0.0),
+                    Vec3::new(x + 1.0, 0.0, 0.0),
+                    Vec3::new(x, 1.0, 0.0),
+                ]
+            })
+            .collect();
+        let f = AabbFitter;
+        let shapes: Vec<_> = tris.iter().map(|t| f.leaf_shape(t)).collect();
+        let items = tris
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let b = Aabb::from_points(t);
+                Item {
+                    lo: b.min.into(),
+                    hi: b.max.into(),
+                    id: i as u32,
+                    slot: i as u32,
+                    count: 1,
+                }
+            })
+            .collect();
+        (tris, items, shapes)
+    }
+
+    /// What [`top`] made.
+    struct Top {
+        root: u32,
+        children: Vec<[u32; 2]>,
+        hulls: Vec<Aabb>,
+        tris: Vec<[Vec3; 3]>,
+    }
+
+    /// Splits triangles at these x offsets.
+    fn top(xs: &[f32]) -> Top {
+        let (tris, mut items, shapes) = leaves(xs);
+        let f = AabbFitter;
+        let hulls_below: Vec<Aabb> = tris.iter().map(|t| f.leaf_hull(t)).collect();
+        let n = tris.len();
+        let mut children = vec![[0u32; 2]; n - 1];
+        let mut hulls = vec![Aabb::EMPTY; n - 1];
+        let below = Below {
+            f: &f,
+            tris: &tris,
+            shapes: &shapes,
+            hulls: &hulls_below,
+            first_id: n as u32,
+        };
+        let root = split_top(&below, &mut items, &mut children, &mut hulls);
+        Top {
+            root,
+            children,
+            hulls,
+            tris,
+        }
+    }
+
+    /// Leaves under node `id` (ids below `n` are leaves).
+    fn under(id: u32, n: u32, children: &[[u32; 2]]) -> Vec<u32> {
+        if id < n {
+            return vec![id];
+        }
+        let [a, b] = children[(id - n) as usize];
+        let mut v = under(a, n, children);
+        v.extend(under(b, n, children));
+        v.sort_unstable();
+        v
+    }
+
+    #[test]
+    fn the_split_separates_two_groups_and_every_node_follows_its_children() {
+        // Ten triangles near 0 and six near 100, shuffled.
+        let xs = [
+            100.0, 3.0, 0.0, 104.0, 7.0, 1.0, 9.0, 102.0, 2.0, 5.0, 108.0, 4.0, 6.0, 110.0, 8.0,
+            112.0,
+        ];
+        let Top {
+            root,
+            children,
+            hulls,
+            tris,
+        } = top(&xs);
+        let n = xs.len() as u32;
+        assert_eq!(root, 2 * n - 2, "the root is the last node");
+        let [a, b] = children[(root - n) as usize];
+        let groups = [under(a, n, &children), under(b, n, &children)];
+        let near: Vec<u32> = (0..n).filter(|&i| xs[i as usize] < 50.0).collect();
+        let far: Vec<u32> = (0..n).filter(|&i| xs[i as usize] > 50.0).collect();
+        assert!(
+            groups == [near.clone(), far.clone()] || groups == [far, near],
+            "{groups:?}"
+        );
+        for (k, &[a, b]) in children.iter().enumerate() {
+            let id = n + k as u32;
+            assert!(
+                a < id && b < id,
+                "node {id} comes before a child ({a}, {b})"
+            );
+            // Each hull is the box of the triangles under it.
+            let want = under(id, n, &children).iter().fold(Aabb::EMPTY, |acc, &t| {
+                acc.union(&Aabb::from_points(&tris[t as usize]))
+            });
+            assert_eq!(hulls[k], want, "node {id}");
+        }
+        assert_eq!(under(root, n, &children), (0..n).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn coincident_items_split_in_halves() {
+        let xs = [3.0; 1000];
+        let Top { root, children, .. } = top(&xs);
+        let n = xs.len() as u32;
+        let depth = |id: u32| {
+            let mut best = 0;
+            let mut stack = vec![(id, 0)];
+            while let Some((i, d)) = stack.pop() {
+                best = best.max(d);
+                if i >= n {
+                    let [a, b] = children[(i - n) as usize];
+                    stack.push((a, d + 1));
+                    stack.push((b, d + 1));
+                }
+            }
+            best
+        };
+        assert_eq!(depth(root), 10, "1000 items in halves are 10 levels deep");
+        assert_eq!(under(root, n, &children), (0..n).collect::<Vec<_>>());
+    }
+}
