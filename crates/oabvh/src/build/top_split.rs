@@ -3,10 +3,11 @@
 //! Clustering by the least merged surface area builds good small subtrees, but as clusters
 //! grow, the greedy pairing joins clusters that a split seeing all of them at once would
 //! keep apart: on the small bunny even the exact agglomerative clustering (the reference
-//! builder) needs 14–20 % more node tests per ray than a binned SAH split. So PLOC stops once its
-//! clusters average a few triangles ([`BuildOptions::ploc_top_split`]) and the tree above
-//! them is split top-down, by the axis aligned boxes of the clusters and their triangle
-//! counts; the hulls of the new nodes are fitted to their whole sets as everywhere else.
+//! builder) needs 14–20 % more node tests per ray than a binned SAH split. So PLOC stops
+//! once its clusters average a few triangles ([`BuildOptions::ploc_top_split`]) and the
+//! tree above them is split top-down, by the axis aligned boxes of the clusters and their
+//! triangle counts; the hulls of the new nodes are fitted to their whole sets as
+//! everywhere else.
 //!
 //! [`BuildOptions::ploc_top_split`]: super::BuildOptions::ploc_top_split
 
@@ -59,12 +60,12 @@ pub(crate) fn split_top<F: Fitter>(
 ) -> u32 {
     assert!(!items.is_empty() && children.len() == items.len() - 1);
     assert_eq!(hulls.len(), children.len());
-    build(below, items, 0, children, hulls, 0).0
+    subtree(below, items, 0, children, hulls, 0).0
 }
 
 /// The subtree over `items`, its inner nodes at offsets `base..` of the top's (the root
 /// last). Returns its root's id, shape and hull.
-fn build<F: Fitter>(
+fn subtree<F: Fitter>(
     ctx: &Below<F>,
     items: &mut [Item],
     base: usize,
@@ -94,13 +95,13 @@ fn build<F: Fitter>(
     let rb = base + mid - 1;
     let ((li, ls, lhull), (ri, rs, rhull)) = if l.len() + r.len() > PARALLEL_MIN {
         rayon::join(
-            || build(ctx, l, base, lc, lh, depth + 1),
-            || build(ctx, r, rb, rc, rh, depth + 1),
+            || subtree(ctx, l, base, lc, lh, depth + 1),
+            || subtree(ctx, r, rb, rc, rh, depth + 1),
         )
     } else {
         (
-            build(ctx, l, base, lc, lh, depth + 1),
-            build(ctx, r, rb, rc, rh, depth + 1),
+            subtree(ctx, l, base, lc, lh, depth + 1),
+            subtree(ctx, r, rb, rc, rh, depth + 1),
         )
     };
     let shape = ctx.f.merge(&ls, &rs);
