@@ -109,7 +109,9 @@ pub(crate) struct Closest {
     pub(crate) hit: Hit,
     found: bool,
     at_hit: (u64, u64),
-    tmax: f32,
+    /// [`Closest::limit`], kept up to date by [`Closest::offer`] so that a leaf test
+    /// reads it instead of recomputing it.
+    limit: f32,
 }
 
 impl Closest {
@@ -122,7 +124,7 @@ impl Closest {
             },
             found: false,
             at_hit: (0, 0),
-            tmax: ray.tmax,
+            limit: ray.tmax,
         }
     }
 
@@ -130,11 +132,7 @@ impl Closest {
     /// eligible, so ties resolve to the smaller triangle number.
     #[inline(always)]
     pub(crate) fn limit(&self) -> f32 {
-        if self.found {
-            self.hit.t.next_up()
-        } else {
-            self.tmax
-        }
+        self.limit
     }
 
     /// Offers a hit of triangle `prim` at `t` (found with [`Closest::limit`]).
@@ -143,6 +141,7 @@ impl Closest {
         if !self.found || self.hit.is_beaten_by(prim, t) {
             self.hit = Hit { prim, t };
             self.found = true;
+            self.limit = t.next_up();
             self.at_hit = (c.node_tests, c.tri_tests);
         }
     }

@@ -510,13 +510,14 @@ pub fn set_avx(allowed: bool) {
     AVX_ALLOWED.store(allowed, std::sync::atomic::Ordering::Relaxed);
 }
 
-/// The traversal compiled for AVX2 and FMA (the node test on eight lanes at once). The
+/// The traversal compiled for AVX2, FMA and POPCNT (the node test on eight lanes at once;
+/// POPCNT counts the hit children in one instruction instead of six). The
 /// ray is prepared here rather than by the caller, so that its constants stay in this
 /// function's registers and stack instead of being built and copied through two calls
 /// (55–75 fewer instructions per ray in callgrind). `None` for a ray too far from the scene
 /// for the fused test (see [`FMA_REACH`]), which the baseline then traces.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
+#[target_feature(enable = "avx2,fma,popcnt")]
 fn traverse_avx<const ROTATE: bool, const ANY: bool, const COUNT: bool>(
     w: &WideBvh,
     ray: &Ray,
@@ -544,8 +545,9 @@ impl WideBvh {
         if AVX_ALLOWED.load(std::sync::atomic::Ordering::Relaxed)
             && std::is_x86_feature_detected!("avx2")
             && std::is_x86_feature_detected!("fma")
+            && std::is_x86_feature_detected!("popcnt")
         {
-            // SAFETY: the CPU was just checked to have AVX2 and FMA.
+            // SAFETY: the CPU was just checked to have AVX2, FMA and POPCNT.
             let fused = unsafe {
                 if self.rotated() {
                     traverse_avx::<true, ANY, COUNT>(self, ray, c)
