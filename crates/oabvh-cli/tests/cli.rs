@@ -68,22 +68,28 @@ fn build_json_has_the_spec_keys() {
     }
 }
 
+/// `oabvh build --json` of the teapot with `extra` arguments, which must succeed.
+fn teapot_build_json(extra: &[&str]) -> serde_json::Value {
+    let t = teapot();
+    let mut args = vec!["build", "--json", &t];
+    args.extend_from_slice(extra);
+    let out = oabvh(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 /// `--ploc-radius` reaches the builder: the default is 8, and other radii build other
 /// (valid) trees of the same mesh.
 #[test]
 fn ploc_radius_sets_the_search_window() {
     let sah = |extra: &[&str]| {
-        let mut args = vec!["build", "--json", "--hull", "aabb"];
-        let t = teapot();
-        args.push(&t);
+        let mut args = vec!["--hull", "aabb"];
         args.extend_from_slice(extra);
-        let out = oabvh(&args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = teapot_build_json(&args);
         (
             v["ploc_radius"].as_u64().unwrap(),
             v["sah_cost"].as_f64().unwrap(),
@@ -109,17 +115,8 @@ fn ploc_radius_sets_the_search_window() {
 /// outside 0 to 1 are refused with a message.
 #[test]
 fn ploc_top_split_reaches_the_builder() {
-    let t = teapot();
     let built = |extra: &[&str]| {
-        let mut args = vec!["build", "--json", &t];
-        args.extend_from_slice(extra);
-        let out = oabvh(&args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = teapot_build_json(extra);
         (
             v["ploc_top_split"].as_f64().unwrap(),
             v["sah_cost"].as_f64().unwrap(),
@@ -140,6 +137,7 @@ fn ploc_top_split_reaches_the_builder() {
         default.1,
         all.1
     );
+    let t = teapot();
     for bad in ["1.5", "-0.1", "half", "NaN"] {
         let flag = format!("--ploc-top-split={bad}");
         let out = oabvh(&["build", &t, &flag]);

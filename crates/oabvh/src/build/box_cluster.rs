@@ -11,7 +11,7 @@ use super::cluster::{
     child, chunk_counts, fate, leaf_hulls, split_lengths, subtree_counts, Fate, CHUNK,
 };
 use super::fit::Fitter;
-use super::top_split::{split_top, Below, Item};
+use super::top_split::{split_top, Item};
 use super::tree::BuildTree;
 use super::BuildOptions;
 use crate::memory::huge_vec_of;
@@ -187,19 +187,13 @@ pub(crate) fn cluster<F: Fitter>(
                 }
             })
             .collect();
-        let (below, above) = hulls.split_at_mut(n + made);
-        let below = Below {
+        split_top(
             f,
             tris,
-            shapes: &shapes,
-            hulls: below,
-            first_id: (n + made) as u32,
-        };
-        split_top(
-            &below,
+            &shapes,
             &mut items,
             &mut children[made..],
-            &mut above[..m - 1],
+            &mut hulls,
         )
     };
     BuildTree {

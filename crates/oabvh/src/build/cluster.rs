@@ -9,7 +9,7 @@
 //! independent of the thread count.
 
 use super::fit::{Child, Fitter};
-use super::top_split::{split_top, Below, Item};
+use super::top_split::{split_top, Item};
 use super::tree::BuildTree;
 use super::BuildOptions;
 use crate::memory::{huge_vec, huge_vec_of};
@@ -453,15 +453,14 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
         let top = items.len() - 1;
         children.resize(made + top, [0; 2]);
         hulls.resize(n + made + top, F::Hull::default());
-        let (below, above) = hulls.split_at_mut(n + made);
-        let below = Below {
+        split_top(
             f,
             tris,
-            shapes: &shapes,
-            hulls: below,
-            first_id: (n + made) as u32,
-        };
-        split_top(&below, &mut items, &mut children[made..], above)
+            &shapes,
+            &mut items,
+            &mut children[made..],
+            &mut hulls,
+        )
     };
     BuildTree {
         n,

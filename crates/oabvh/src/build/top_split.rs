@@ -38,29 +38,41 @@ pub(crate) struct Item {
 }
 
 /// What the split reads of the tree the clustering left.
-pub(crate) struct Below<'a, F: Fitter> {
-    pub f: &'a F,
-    pub tris: &'a [[Vec3; 3]],
+struct Below<'a, F: Fitter> {
+    f: &'a F,
+    tris: &'a [[Vec3; 3]],
     /// The clusters' shapes, by [`Item::slot`].
-    pub shapes: &'a [F::Shape],
+    shapes: &'a [F::Shape],
     /// Hulls of every node so far (ids below `first_id`).
-    pub hulls: &'a [F::Hull],
+    hulls: &'a [F::Hull],
     /// The id of the first node the split makes.
-    pub first_id: u32,
+    first_id: u32,
 }
 
-/// Builds the tree over `items` (at least one). Its `items.len() − 1` inner nodes take
-/// ids `first_id..`, each after its descendants, with node `first_id + k`'s children and
-/// hull written to `children[k]` and `hulls[k]`. Returns the root's id.
+/// Builds the tree over `items` (at least one), whose shapes are `shapes[item.slot]`.
+/// `hulls` holds every node's hull so far (ids `0..first_id`) and room for the
+/// `items.len() − 1` inner nodes the split makes; they take ids `first_id..`, each after
+/// its descendants, with node `first_id + k`'s children written to `children[k]` and its
+/// hull to `hulls[first_id + k]`. Returns the root's id.
 pub(crate) fn split_top<F: Fitter>(
-    below: &Below<F>,
+    f: &F,
+    tris: &[[Vec3; 3]],
+    shapes: &[F::Shape],
     items: &mut [Item],
     children: &mut [[u32; 2]],
     hulls: &mut [F::Hull],
 ) -> u32 {
     assert!(!items.is_empty() && children.len() == items.len() - 1);
-    assert_eq!(hulls.len(), children.len());
-    subtree(below, items, 0, children, hulls, 0).0
+    let first_id = hulls.len() - children.len();
+    let (below, above) = hulls.split_at_mut(first_id);
+    let below = Below {
+        f,
+        tris,
+        shapes,
+        hulls: below,
+        first_id: first_id as u32,
+    };
+    subtree(&below, items, 0, children, above, 0).0
 }
 
 /// The subtree over `items`, its inner nodes at offsets `base..` of the top's (the root
@@ -273,18 +285,12 @@ mod tests {
     fn top(xs: &[f32]) -> Top {
         let (tris, mut items, shapes) = leaves(xs);
         let f = AabbFitter;
-        let hulls_below: Vec<Aabb> = tris.iter().map(|t| f.leaf_hull(t)).collect();
         let n = tris.len();
+        let mut hulls: Vec<Aabb> = tris.iter().map(|t| f.leaf_hull(t)).collect();
+        hulls.resize(2 * n - 1, Aabb::EMPTY);
         let mut children = vec![[0u32; 2]; n - 1];
-        let mut hulls = vec![Aabb::EMPTY; n - 1];
-        let below = Below {
-            f: &f,
-            tris: &tris,
-            shapes: &shapes,
-            hulls: &hulls_below,
-            first_id: n as u32,
-        };
-        let root = split_top(&below, &mut items, &mut children, &mut hulls);
+        let root = split_top(&f, &tris, &shapes, &mut items, &mut children, &mut hulls);
+        let hulls = hulls.split_off(n);
         Top {
             root,
             children,
