@@ -139,6 +139,8 @@ fn split(items: &mut [Item]) -> Option<usize> {
     // Bins for up to as many items (at most BINS): at the small nodes, which are most
     // nodes, clearing and sweeping 64 bins cost more than the binning.
     match items.len() {
+        // Two items split one way only.
+        2 => Some(1),
         0..=4 => split_in::<4>(items),
         5..=16 => split_in::<16>(items),
         _ => split_in::<BINS>(items),
