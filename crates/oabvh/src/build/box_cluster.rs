@@ -176,16 +176,7 @@ pub(crate) fn cluster<F: Fitter>(
             })
             .collect();
         let mut items: Vec<Item> = (0..m)
-            .map(|i| {
-                let (lo, hi) = cols.get(i);
-                Item {
-                    lo: lo.into(),
-                    hi: hi.into(),
-                    id: ids[i],
-                    slot: i as u32,
-                    count: count[ids[i] as usize],
-                }
-            })
+            .map(|i| Item::of(f, &shapes[i], ids[i], i as u32, count[ids[i] as usize]))
             .collect();
         split_top(
             f,

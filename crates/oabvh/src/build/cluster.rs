@@ -439,14 +439,7 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
             .iter()
             .map(|&s| {
                 let id = slot_id[s as usize];
-                let b = f.bounds(&shapes[s as usize]);
-                Item {
-                    lo: b.min.into(),
-                    hi: b.max.into(),
-                    id,
-                    slot: s,
-                    count: count[id as usize],
-                }
+                Item::of(f, &shapes[s as usize], id, s, count[id as usize])
             })
             .collect();
         let made = children.len();

@@ -37,6 +37,21 @@ pub(crate) struct Item {
     pub count: u32,
 }
 
+impl Item {
+    /// The cluster with node id `id` whose shape is `shape` (at `slot`), over `count`
+    /// triangles.
+    pub fn of<F: Fitter>(f: &F, shape: &F::Shape, id: u32, slot: u32, count: u32) -> Self {
+        let b = f.bounds(shape);
+        Item {
+            lo: b.min.into(),
+            hi: b.max.into(),
+            id,
+            slot,
+            count,
+        }
+    }
+}
+
 /// What the split reads of the tree the clustering left.
 struct Below<'a, F: Fitter> {
     f: &'a F,
@@ -258,19 +273,8 @@ mod tests {
             .collect();
         let f = AabbFitter;
         let shapes: Vec<_> = tris.iter().map(|t| f.leaf_shape(t)).collect();
-        let items = tris
-            .iter()
-            .enumerate()
-            .map(|(i, t)| {
-                let b = Aabb::from_points(t);
-                Item {
-                    lo: b.min.into(),
-                    hi: b.max.into(),
-                    id: i as u32,
-                    slot: i as u32,
-                    count: 1,
-                }
-            })
+        let items = (0..tris.len() as u32)
+            .map(|i| Item::of(&f, &shapes[i as usize], i, i, 1))
             .collect();
         (tris, items, shapes)
     }
