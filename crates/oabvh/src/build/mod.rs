@@ -1,6 +1,7 @@
 //! Builders. All produce the same flat [`Bvh`]: one triangle per leaf, nodes
 //! depth first, hulls of the requested kind.
 
+mod binned;
 mod box_cluster;
 mod box_search;
 mod cluster;

@@ -11,13 +11,10 @@
 //!
 //! [`BuildOptions::ploc_top_split`]: super::BuildOptions::ploc_top_split
 
+use super::binned::{self, Binned};
 use super::fit::{Child, Fitter};
 use glam::{Vec3, Vec3A};
 
-/// Bins per axis (fewer for small nodes, see [`split`]): split over single triangles,
-/// sponza's diffuse rays needed 75.5, 71.3, 63.4 and 62.7 node tests per ray with 8, 16,
-/// 32 and 64 bins.
-const BINS: usize = 64;
 /// Item counts above which the two halves are split in parallel.
 const PARALLEL_MIN: usize = 4096;
 /// Past this depth splits are at the middle, which bounds the depth by 48 + log2 m.
@@ -35,6 +32,18 @@ pub(crate) struct Item {
     pub slot: u32,
     /// Its triangles.
     pub count: u32,
+}
+
+impl Binned for Item {
+    fn lo(&self) -> Vec3A {
+        self.lo
+    }
+    fn hi(&self) -> Vec3A {
+        self.hi
+    }
+    fn count(&self) -> u32 {
+        self.count
+    }
 }
 
 impl Item {
@@ -151,106 +160,12 @@ fn subtree<F: Fitter>(
 /// Partitions `items` by the binned split of least `count · area` and returns how many
 /// go first, or `None` where no split separates them (all centres in one bin).
 fn split(items: &mut [Item]) -> Option<usize> {
-    // Bins for up to as many items (at most BINS): at the small nodes, which are most
-    // nodes, clearing and sweeping 64 bins cost more than the binning.
-    match items.len() {
+    if items.len() == 2 {
         // Two items split one way only.
-        2 => Some(1),
-        0..=4 => split_in::<4>(items),
-        5..=16 => split_in::<16>(items),
-        _ => split_in::<BINS>(items),
+        return Some(1);
     }
-}
-
-/// A bin: the box of its items (as SIMD vectors) and their triangle count.
-#[derive(Clone, Copy)]
-struct Bin {
-    lo: Vec3A,
-    hi: Vec3A,
-    count: u32,
-}
-
-impl Bin {
-    const EMPTY: Bin = Bin {
-        lo: Vec3A::INFINITY,
-        hi: Vec3A::NEG_INFINITY,
-        count: 0,
-    };
-
-    #[inline(always)]
-    fn add(&mut self, o: &Bin) {
-        self.lo = self.lo.min(o.lo);
-        self.hi = self.hi.max(o.hi);
-        self.count += o.count;
-    }
-
-    /// Half the surface area (0 for an empty bin).
-    #[inline(always)]
-    fn half_area(&self) -> f32 {
-        let e = (self.hi - self.lo).max(Vec3A::ZERO);
-        e.x * e.y + e.y * e.z + e.z * e.x
-    }
-}
-
-/// [`split`] with `N` bins per axis.
-fn split_in<const N: usize>(items: &mut [Item]) -> Option<usize> {
-    let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
-    for c in items.iter() {
-        let c2 = c.lo + c.hi;
-        lo = lo.min(c2);
-        hi = hi.max(c2);
-    }
-    let ext = hi - lo;
-    let scale = Vec3A::select(ext.cmpgt(Vec3A::ZERO), N as f32 / ext, Vec3A::ZERO);
-    let top = Vec3A::splat((N - 1) as f32);
-    // Bin coordinates of an item on all three axes at once (truncated towards zero).
-    let bins_of = |c: &Item| ((c.lo + c.hi - lo) * scale).min(top).as_uvec3();
-    let mut bins = [[Bin::EMPTY; N]; 3];
-    for c in items.iter() {
-        let b = Bin {
-            lo: c.lo,
-            hi: c.hi,
-            count: c.count,
-        };
-        let k = bins_of(c);
-        for axis in 0..3 {
-            bins[axis][k[axis] as usize].add(&b);
-        }
-    }
-    let mut best: Option<(f32, usize, u32)> = None;
-    for (axis, bins) in bins.iter().enumerate() {
-        if ext[axis] <= 0.0 {
-            continue;
-        }
-        // Cost of everything from bin k on.
-        let mut right = [(0f32, 0u32); N];
-        let mut acc = Bin::EMPTY;
-        for k in (1..N).rev() {
-            acc.add(&bins[k]);
-            right[k] = (acc.half_area(), acc.count);
-        }
-        let mut left = Bin::EMPTY;
-        for k in 1..N {
-            left.add(&bins[k - 1]);
-            let (ra, rc) = right[k];
-            if left.count == 0 || rc == 0 {
-                continue;
-            }
-            let cost = left.count as f32 * left.half_area() + rc as f32 * ra;
-            if best.is_none_or(|(c, _, _)| cost < c) {
-                best = Some((cost, axis, k as u32));
-            }
-        }
-    }
-    let (_, axis, boundary) = best?;
-    let mut i = 0;
-    for j in 0..items.len() {
-        if bins_of(&items[j])[axis] < boundary {
-            items.swap(i, j);
-            i += 1;
-        }
-    }
-    Some(i)
+    let best = binned::best(items)?;
+    Some(binned::partition(items, &best))
 }
 
 #[cfg(test)]
