@@ -147,11 +147,12 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     let mut out = Vec::new();
     if !a.json {
         println!(
-            "SPEC.md ray sets at {0}x{0}, {1} traversal, PLOC radius {2}, top split {3}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
+            "SPEC.md ray sets at {0}x{0}, {1} traversal, PLOC radius {2}, top split {3}, SBVH split budget {4}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
             a.res,
             a.traversal.name(),
             a.tuning.ploc_radius,
-            a.tuning.ploc_top_split
+            a.tuning.ploc_top_split,
+            a.tuning.spatial_splits
         );
         println!();
         println!("| mesh | triangles | builder+hull | build ms | SAH cost | set | rays | node tests | tri tests | Mrays/s 1 thread | Mrays/s {threads} threads |");
@@ -162,7 +163,12 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         let name = path.display().to_string();
         let builders: Vec<Builder> = match a.builder {
             Some(b) => vec![b],
-            None => vec![Builder::Ploc, Builder::Sah, Builder::Reference],
+            None => vec![
+                Builder::Ploc,
+                Builder::Sah,
+                Builder::Sbvh,
+                Builder::Reference,
+            ],
         };
         let hulls: Vec<HullKind> = match a.hull {
             Some(h) => vec![h],
@@ -240,11 +246,13 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                 out.push(json!({
                     "mesh": name,
                     "triangles": stats.triangles,
+                    "references": stats.references,
                     "nodes": stats.nodes,
                     "depth": stats.depth,
                     "builder": builder.name(),
                     "ploc_radius": a.tuning.ploc_radius,
-                    "ploc_top_split": a.tuning.ploc_top_split,
+                    "ploc_top_split": crate::decimal(a.tuning.ploc_top_split),
+                    "spatial_splits": crate::decimal(a.tuning.spatial_splits),
                     "hull": hull.name(),
                     "build_ms": build_ms,
                     "collapse_ms": collapse_ms,

@@ -122,6 +122,24 @@ pub(crate) struct Tuning {
     #[arg(long, default_value_t = BuildOptions::default().ploc_top_split,
           value_parser = parse_fraction)]
     pub(crate) ploc_top_split: f32,
+    /// SBVH: at most how many more pieces, as a fraction of the triangle count (0 to 4),
+    /// spatial splits may cut triangles into (README, How it works)
+    #[arg(long, default_value_t = BuildOptions::default().spatial_splits,
+          value_parser = parse_budget)]
+    pub(crate) spatial_splits: f32,
+}
+
+/// `x` as the f64 its shortest decimal spells (0.3, not 0.30000001192092896), for JSON.
+pub(crate) fn decimal(x: f32) -> f64 {
+    x.to_string().parse().unwrap_or(x as f64)
+}
+
+/// A number from 0 to 4.
+fn parse_budget(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(f) if (0.0..=4.0).contains(&f) => Ok(f),
+        _ => Err(format!("'{s}' is not a number from 0 to 4")),
+    }
 }
 
 /// A number from 0 to 1.
@@ -138,6 +156,7 @@ impl Tuning {
         BuildOptions {
             ploc_radius: self.ploc_radius as usize,
             ploc_top_split: self.ploc_top_split,
+            spatial_splits: self.spatial_splits,
             ..opts
         }
     }
@@ -171,9 +190,9 @@ struct TraceArgs {
     #[command(flatten)]
     tuning: Tuning,
     /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
-    /// how it was built, so --builder, --hull, --ploc-radius and --ploc-top-split are
-    /// refused beside it)
-    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split"])]
+    /// how it was built, so --builder, --hull, --ploc-radius, --ploc-top-split and
+    /// --spatial-splits are refused beside it)
+    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "spatial_splits"])]
     bvh: Option<PathBuf>,
     /// Write hits here instead of stdout
     #[arg(short = 'o', long = "output")]
@@ -260,6 +279,7 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
         let v = json!({
             "mesh": a.mesh.display().to_string(),
             "triangles": s.triangles,
+            "references": s.references,
             "nodes": s.nodes,
             "leaves": s.leaves,
             "depth": s.depth,
@@ -268,13 +288,21 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
             "hull": a.common.hull.name(),
             "builder": a.common.builder.name(),
             "ploc_radius": a.tuning.ploc_radius,
-            "ploc_top_split": a.tuning.ploc_top_split,
+            "ploc_top_split": decimal(a.tuning.ploc_top_split),
+            "spatial_splits": decimal(a.tuning.spatial_splits),
             "threads": threads,
         });
         println!("{v}");
     } else {
         println!("mesh       {}", a.mesh.display());
-        println!("triangles  {}", s.triangles);
+        if s.references == s.triangles {
+            println!("triangles  {}", s.triangles);
+        } else {
+            println!(
+                "triangles  {} (in {} pieces: spatial splits)",
+                s.triangles, s.references
+            );
+        }
         println!(
             "hierarchy  {}+{}: {} nodes, {} leaves, depth {}",
             a.common.builder, a.common.hull, s.nodes, s.leaves, s.depth

@@ -147,6 +147,102 @@ fn ploc_top_split_reaches_the_builder() {
     }
 }
 
+/// `--builder sbvh` cuts triangles within `--spatial-splits` (none for 0), traces
+/// exactly as brute force, and its pieces survive a saved file.
+#[test]
+fn sbvh_cuts_within_its_budget_and_traces_exactly() {
+    // The library's clutter room, where large walls over small triangles get cut.
+    let mesh = oabvh::mesh::clutter_room(3000, 21);
+    let mut obj: String = mesh
+        .positions
+        .iter()
+        .map(|p| format!("v {} {} {}\n", p.x, p.y, p.z))
+        .collect();
+    for t in &mesh.triangles {
+        obj += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    let room = tmp("room.obj");
+    std::fs::write(&room, obj).unwrap();
+    let t = room.to_str().unwrap().to_string();
+    let n = mesh.len() as u64;
+    let refs = |extra: &[&str]| {
+        let mut args = vec!["build", "--json", &t, "--builder", "sbvh"];
+        args.extend_from_slice(extra);
+        let out = oabvh(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["triangles"], n);
+        (
+            v["spatial_splits"].as_f64().unwrap(),
+            v["references"].as_u64().unwrap(),
+        )
+    };
+    let (budget, cut) = refs(&[]);
+    assert_eq!(budget, 0.3);
+    assert!(
+        cut > n && cut as f64 <= n as f64 * 1.3,
+        "{cut} pieces of {n}"
+    );
+    assert_eq!(refs(&["--spatial-splits", "0"]), (0.0, n));
+    for bad in ["4.5", "-1", "many", "NaN"] {
+        let flag = format!("--spatial-splits={bad}");
+        let out = oabvh(&["build", &t, "--builder", "sbvh", &flag]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains("from 0 to 4"), "{bad}: {err}");
+    }
+    let rays = random_rays(&mesh, 2000, 4);
+    let text: String = rays
+        .iter()
+        .map(|r| {
+            let (o, d) = (r.origin, r.dir);
+            format!("{} {} {} {} {} {}\n", o.x, o.y, o.z, d.x, d.y, d.z)
+        })
+        .collect();
+    let ray_file = tmp("sbvh_rays.txt");
+    std::fs::write(&ray_file, &text).unwrap();
+    let bvh_file = tmp("room.oabvh");
+    let split = ["--builder", "sbvh"];
+    let mut args = vec!["build", &t, "-o", bvh_file.to_str().unwrap()];
+    args.extend(split);
+    assert!(oabvh(&args).status.success());
+    let rays_arg = ray_file.to_str().unwrap();
+    let mut args = vec!["trace", &t, "--rays", rays_arg];
+    args.extend(split);
+    let built = oabvh(&args);
+    let saved = oabvh(&[
+        "trace",
+        &t,
+        "--rays",
+        rays_arg,
+        "--bvh",
+        bvh_file.to_str().unwrap(),
+    ]);
+    assert!(built.status.success() && saved.status.success());
+    assert_eq!(built.stdout, saved.stdout);
+    let tris = mesh.prepared_triangles();
+    let lines = String::from_utf8(built.stdout).unwrap();
+    let mut hits = 0;
+    for (line, r) in lines.lines().zip(&rays) {
+        let want = match brute_force_intersect(&tris, r, &mut Counters::default()) {
+            Some(h) => {
+                hits += 1;
+                format!("{} {:e}", h.prim, h.t)
+            }
+            None => "-1 inf".into(),
+        };
+        let mut it = line.split(' ');
+        let (p, t): (&str, f32) = (it.next().unwrap(), it.next().unwrap().parse().unwrap());
+        assert_eq!(format!("{p} {t:e}"), want, "{line}");
+    }
+    assert_eq!(lines.lines().count(), rays.len());
+    assert!(hits > 200 && hits < rays.len(), "{hits} hits");
+}
+
 #[test]
 fn build_prints_a_summary() {
     let out = oabvh(&["build", &teapot()]);
@@ -280,6 +376,7 @@ fn saved_hierarchy_traces_the_same() {
         ["--hull", "aabb"],
         ["--ploc-radius", "2"],
         ["--ploc-top-split", "0"],
+        ["--spatial-splits", "1"],
     ] {
         for cmd in ["trace", "render"] {
             let mut args = vec![cmd, &teapot_path];
@@ -536,7 +633,7 @@ fn bench_json_has_the_spec_keys_and_true_counts() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let arr = v.as_array().unwrap();
-    assert_eq!(arr.len(), 6, "ploc, sah, reference × obb, aabb");
+    assert_eq!(arr.len(), 8, "ploc, sah, sbvh, reference × obb, aabb");
     for e in arr {
         for k in [
             "mesh",
@@ -550,6 +647,7 @@ fn bench_json_has_the_spec_keys_and_true_counts() {
             assert!(e.get(k).is_some(), "no {k} in {e}");
         }
         assert_eq!(e["triangles"], 992);
+        assert!(e["references"].as_u64().is_some_and(|r| r >= 992), "{e}");
         for set in ["primary", "inside", "diffuse"] {
             let r = &e["rays"][set];
             for k in [

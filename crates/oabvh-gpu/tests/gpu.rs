@@ -218,6 +218,7 @@ fn too_deep_for_the_gpu_stack_is_an_error() {
         prim_ids: (0..n).collect(),
         triangles: tris.clone(),
         bounds: boxed(0, n - 1),
+        pieces: Vec::new(),
     };
     bvh.validate_self().unwrap();
     let s = Scene::from_bvh(bvh);

@@ -127,13 +127,19 @@ pub struct Bvh {
     pub triangles: Vec<[Vec3; 3]>,
     /// Bounding box of the triangles (sets the rounding margin of hull tests).
     pub bounds: Aabb,
+    /// Where the build split triangles (spatial splits): the piece of `triangles[i]` that
+    /// its leaf's hull bounds. Empty when every leaf bounds its whole triangle.
+    pub pieces: Vec<[Vec3; 3]>,
 }
 
 /// Summary figures of a hierarchy.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BvhStats {
-    /// Triangles.
+    /// Mesh triangles (each counted once, however many pieces it was split into).
     pub triangles: usize,
+    /// Stored triangles, one per leaf slot: `triangles` plus the extra pieces of spatial
+    /// splits.
+    pub references: usize,
     /// Nodes, inner and leaves.
     pub nodes: usize,
     /// Leaves.
@@ -145,6 +151,16 @@ pub struct BvhStats {
 }
 
 impl Bvh {
+    /// What each stored triangle's leaf hull bounds: its piece where the build split
+    /// triangles, otherwise the triangle itself.
+    pub fn bounded(&self) -> &[[Vec3; 3]] {
+        if self.pieces.is_empty() {
+            &self.triangles
+        } else {
+            &self.pieces
+        }
+    }
+
     /// The kind of hull the nodes have.
     pub fn hull_kind(&self) -> HullKind {
         self.hulls.kind()
@@ -225,8 +241,17 @@ impl Bvh {
     /// Triangles, nodes, leaves, depth and SAH cost.
     pub fn stats(&self) -> BvhStats {
         let depths = self.node_depths();
+        let triangles = if self.pieces.is_empty() {
+            self.triangles.len()
+        } else {
+            let mut ids = self.prim_ids.clone();
+            ids.sort_unstable();
+            ids.dedup();
+            ids.len()
+        };
         BvhStats {
-            triangles: self.triangles.len(),
+            triangles,
+            references: self.triangles.len(),
             nodes: self.nodes.len(),
             leaves: self.nodes.iter().filter(|n| n.is_leaf()).count(),
             depth: depths.iter().copied().max().unwrap_or(0) as usize,
@@ -236,8 +261,9 @@ impl Bvh {
 
     /// Checks the hierarchy against its mesh: every child and triangle index in range,
     /// every node reached exactly once from the root, every mesh triangle stored exactly
-    /// once and unchanged, and every node's hull containing every vertex of its subtree
-    /// (exactly, in f64). Returns the first problem found.
+    /// once (or, where the build split triangles, its pieces tiling it) and unchanged,
+    /// and every node's hull containing every vertex of its subtree (exactly, in f64; of
+    /// the pieces, where there are pieces). Returns the first problem found.
     pub fn validate(&self, mesh: &Mesh) -> Result<(), String> {
         match &self.hulls {
             Hulls::Aabb(h) => self.validate_with(Some(mesh), h),
@@ -246,8 +272,9 @@ impl Bvh {
     }
 
     /// The checks of [`Bvh::validate`] without a mesh: links, every stored triangle in
-    /// exactly one leaf, ids a permutation, and every hull containing the stored corners
-    /// of its subtree. Used for hierarchies read from files.
+    /// exactly one leaf, ids a permutation (with pieces: every id from 0 to the largest,
+    /// its pieces tiling its stored triangle), and every hull containing the stored
+    /// corners (or pieces) of its subtree. Used for hierarchies read from files.
     pub fn validate_self(&self) -> Result<(), String> {
         match &self.hulls {
             Hulls::Aabb(h) => self.validate_with(None, h),
@@ -271,8 +298,12 @@ impl Bvh {
                 nt
             ));
         }
+        let split = !self.pieces.is_empty();
+        if split && self.pieces.len() != nt {
+            return Err(format!("{} pieces for {} triangles", self.pieces.len(), nt));
+        }
         if let Some(mesh) = mesh {
-            if nt != mesh.len() {
+            if nt != mesh.len() && !(split && nt > mesh.len()) {
                 return Err(format!("{} triangles stored, mesh has {}", nt, mesh.len()));
             }
         }
@@ -321,15 +352,26 @@ impl Bvh {
         if let Some(t) = tri_leaf.iter().position(|&l| l == u32::MAX) {
             return Err(format!("stored triangle {t} is in no leaf"));
         }
-        let mut seen = vec![false; nt];
+        let prims = match (split, mesh) {
+            (false, _) => nt,
+            (true, Some(mesh)) => mesh.len(),
+            (true, None) => self.prim_ids.iter().max().map_or(0, |&m| m as usize + 1),
+        };
+        let mut seen = vec![false; prims];
         for (t, &p) in self.prim_ids.iter().enumerate() {
             let p = p as usize;
-            if p >= nt || seen[p] {
+            if p >= prims || (seen[p] && !split) {
                 return Err(format!(
                     "triangle id {p} at {t} is out of range or repeated"
                 ));
             }
             seen[p] = true;
+        }
+        if let Some(p) = seen.iter().position(|s| !s) {
+            return Err(format!("triangle {p} is in no leaf"));
+        }
+        if split {
+            self.validate_pieces(mesh, prims)?;
         }
         use rayon::prelude::*;
         (0..nt).into_par_iter().try_for_each(|t| {
@@ -346,9 +388,10 @@ impl Bvh {
                 }
                 None => self.triangles[t],
             };
+            let bounded = if split { self.pieces[t] } else { verts };
             let mut node = tri_leaf[t];
             loop {
-                for v in verts {
+                for v in bounded {
                     if !hulls[node as usize].contains_point(v) {
                         return Err(format!(
                             "node {node}: hull {:?} does not contain vertex {v} of triangle {prim}",
@@ -363,5 +406,75 @@ impl Bvh {
             }
             Ok(())
         })
+    }
+
+    /// Where the build split triangles: every piece lies on its triangle, the pieces of
+    /// a triangle add up to its area, and every stored copy of a triangle is the same.
+    fn validate_pieces(&self, mesh: Option<&Mesh>, prims: usize) -> Result<(), String> {
+        use glam::DVec3;
+        let mut first = vec![u32::MAX; prims];
+        let mut area = vec![0f64; prims];
+        for (t, (&p, piece)) in self.prim_ids.iter().zip(&self.pieces).enumerate() {
+            let p = p as usize;
+            let stored = self.triangles[t];
+            match first[p] {
+                u32::MAX => first[p] = t as u32,
+                f if self.triangles[f as usize] != stored => {
+                    return Err(format!(
+                        "stored triangles {f} and {t}, both triangle {p}, differ"
+                    ));
+                }
+                _ => {}
+            }
+            let tri = mesh.map_or(stored, |m| m.triangle(p)).map(|v| v.as_dvec3());
+            let piece = piece.map(|v| v.as_dvec3());
+            let (e1, e2) = (tri[1] - tri[0], tri[2] - tri[0]);
+            let n = e1.cross(e2);
+            let size = e1.length().max(e2.length()).max((tri[2] - tri[1]).length());
+            // Rounding of the cuts: a few f32 steps of the triangle's size.
+            let tol = 1e-5 * size.max(f64::MIN_POSITIVE);
+            let nn = n.length_squared();
+            for v in piece {
+                let inside = if nn > 0.0 {
+                    // Distance from the plane and from each edge's line, inwards.
+                    let d = v - tri[0];
+                    let off = n.dot(d).abs() / nn.sqrt();
+                    let edge = |a: DVec3, b: DVec3| n.cross(b - a).dot(v - a) / nn.sqrt();
+                    off <= tol
+                        && edge(tri[0], tri[1]) >= -tol
+                        && edge(tri[1], tri[2]) >= -tol
+                        && edge(tri[2], tri[0]) >= -tol
+                } else {
+                    let lo = tri[0].min(tri[1]).min(tri[2]) - DVec3::splat(tol);
+                    let hi = tri[0].max(tri[1]).max(tri[2]) + DVec3::splat(tol);
+                    v.cmpge(lo).all() && v.cmple(hi).all()
+                };
+                if !inside {
+                    return Err(format!(
+                        "stored triangle {t}: piece corner {v} is not on triangle {p}"
+                    ));
+                }
+            }
+            area[p] += (piece[1] - piece[0]).cross(piece[2] - piece[0]).length() / 2.0;
+        }
+        for (p, &a) in area.iter().enumerate() {
+            let stored = self.triangles[first[p] as usize];
+            if stored[0] == stored[1] && stored[1] == stored[2] {
+                // Degenerate: stored as one point, never hit, never cut.
+                continue;
+            }
+            let tri = match mesh {
+                Some(m) => m.triangle(p),
+                None => stored,
+            }
+            .map(|v| v.as_dvec3());
+            let want = (tri[1] - tri[0]).cross(tri[2] - tri[0]).length() / 2.0;
+            if (a - want).abs() > 1e-4 * want + 1e-12 {
+                return Err(format!(
+                    "the pieces of triangle {p} cover area {a}, the triangle has {want}"
+                ));
+            }
+        }
+        Ok(())
     }
 }

@@ -3,8 +3,10 @@
 //! Layout: magic `OABVH\0`, version u16 (1), hull kind u8 (0 AABB, 1 OBB), a zero byte,
 //! node count u64, triangle count u64, then the nodes (first u32, count u32), the hulls
 //! (AABB: min xyz, max xyz; OBB: centre xyz, three axes xyz, half extents xyz; f32), the
-//! triangle numbers (u32) and the triangles' corners (9 f32 each). A file is read only
-//! when its length is exactly what its counts imply, and is validated before use.
+//! triangle numbers (u32) and the triangles' corners (9 f32 each). Version 2 (written
+//! where the build split triangles) then has each triangle's piece (9 f32 each,
+//! [`Bvh::pieces`]). A file is read only when its length is exactly what its counts
+//! imply, and is validated before use.
 
 use crate::bvh::{Bvh, Hulls, Node};
 use crate::error::InputError;
@@ -13,7 +15,9 @@ use glam::Vec3;
 use std::path::Path;
 
 const MAGIC: &[u8; 6] = b"OABVH\0";
+/// Without pieces; with them.
 const VERSION: u16 = 1;
+const VERSION_PIECES: u16 = 2;
 const HEADER: usize = 6 + 2 + 2 + 8 + 8;
 
 fn put_f32s(out: &mut Vec<u8>, v: &[f32]) {
@@ -26,7 +30,12 @@ fn put_f32s(out: &mut Vec<u8>, v: &[f32]) {
 pub fn to_bytes(bvh: &Bvh) -> Vec<u8> {
     let mut out = Vec::new();
     out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&VERSION.to_le_bytes());
+    let version = if bvh.pieces.is_empty() {
+        VERSION
+    } else {
+        VERSION_PIECES
+    };
+    out.extend_from_slice(&version.to_le_bytes());
     out.push(matches!(bvh.hulls, Hulls::Obb(_)) as u8);
     out.push(0);
     out.extend_from_slice(&(bvh.nodes.len() as u64).to_le_bytes());
@@ -53,7 +62,7 @@ pub fn to_bytes(bvh: &Bvh) -> Vec<u8> {
     for p in &bvh.prim_ids {
         out.extend_from_slice(&p.to_le_bytes());
     }
-    for t in &bvh.triangles {
+    for t in bvh.triangles.iter().chain(&bvh.pieces) {
         t.iter().for_each(|v| put_f32s(&mut out, &v.to_array()));
     }
     out
@@ -99,12 +108,19 @@ pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
         return Err(InputError::file(name, "not an .oabvh file (bad magic)"));
     }
     let version = u16::from_le_bytes([bytes[6], bytes[7]]);
-    if version != VERSION {
+    if version != VERSION && version != VERSION_PIECES {
         return Err(InputError::file(
             name,
-            format!("unsupported .oabvh version {version} (expected {VERSION})"),
+            format!(
+                "unsupported .oabvh version {version} (expected {VERSION} or {VERSION_PIECES})"
+            ),
         ));
     }
+    let tri_bytes: u64 = if version == VERSION_PIECES {
+        4 + 72
+    } else {
+        4 + 36
+    };
     let obb = match bytes[8] {
         0 => false,
         1 => true,
@@ -115,7 +131,7 @@ pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
     let hull_bytes: u64 = if obb { 15 * 4 } else { 6 * 4 };
     let expect = nn
         .checked_mul(8 + hull_bytes)
-        .and_then(|a| nt.checked_mul(4 + 36).and_then(|b| a.checked_add(b)))
+        .and_then(|a| nt.checked_mul(tri_bytes).and_then(|b| a.checked_add(b)))
         .and_then(|a| a.checked_add(HEADER as u64));
     if expect != Some(bytes.len() as u64) {
         return Err(InputError::file(
@@ -153,8 +169,15 @@ pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
     };
     let prim_ids: Vec<u32> = (0..nt).map(|_| c.u32()).collect();
     let triangles: Vec<[Vec3; 3]> = (0..nt).map(|_| [c.vec3(), c.vec3(), c.vec3()]).collect();
+    let pieces: Vec<[Vec3; 3]> = match version {
+        VERSION_PIECES => (0..nt).map(|_| [c.vec3(), c.vec3(), c.vec3()]).collect(),
+        _ => Vec::new(),
+    };
     if triangles.iter().flatten().any(|v| !v.is_finite()) {
         return Err(InputError::file(name, "a triangle corner is not finite"));
+    }
+    if pieces.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(InputError::file(name, "a piece corner is not finite"));
     }
     let bounds = Aabb::from_points(triangles.iter().flatten());
     let bvh = Bvh {
@@ -163,6 +186,7 @@ pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
         prim_ids,
         triangles,
         bounds,
+        pieces,
     };
     bvh.validate_self()
         .map_err(|e| InputError::file(name, format!("invalid hierarchy: {e}")))?;

@@ -12,7 +12,9 @@ pub struct TraceOptions {
     /// Start with the report's phase that descends to the node holding the ray origin.
     pub push_to_origin: bool,
     /// The node whose subtree is traced (0, the root, traces everything): the report's
-    /// head-node slider, for inspecting how one subtree's hulls fit.
+    /// head-node slider, for inspecting how one subtree's hulls fit. Where the build split
+    /// triangles ([`crate::Bvh::pieces`]), a subtree may hold pieces of a triangle: hits
+    /// of it outside the subtree's hulls may then be missed.
     pub root: u32,
 }
 

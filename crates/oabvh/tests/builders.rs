@@ -4,6 +4,9 @@ use oabvh::mesh::{corrugated_roof, random_soup, RoofParams};
 use oabvh::{build, BuildOptions, Builder, HullKind, Mesh};
 use std::sync::{Arc, Mutex};
 
+mod common;
+use common::room;
+
 #[test]
 fn reference_refuses_large_meshes_clearly() {
     let m = random_soup(100, 1, 1.0, 0.1);
@@ -27,7 +30,12 @@ fn empty_mesh_is_refused() {
 #[test]
 fn single_triangle_mesh_builds_for_every_builder() {
     let m = random_soup(1, 2, 1.0, 0.5);
-    for b in [Builder::Ploc, Builder::Reference, Builder::Sah] {
+    for b in [
+        Builder::Ploc,
+        Builder::Reference,
+        Builder::Sah,
+        Builder::Sbvh,
+    ] {
         for h in [HullKind::Obb, HullKind::Aabb] {
             let bvh = build(&m, &BuildOptions::new(b, h)).unwrap();
             bvh.validate(&m).unwrap();
@@ -45,7 +53,12 @@ fn identical_triangles_build_balanced_valid_trees() {
         oabvh::glam::Vec3::Y,
     ];
     let m = Mesh::new("same", t.to_vec(), vec![[0, 1, 2]; 3000]).unwrap();
-    for b in [Builder::Ploc, Builder::Sah, Builder::Reference] {
+    for b in [
+        Builder::Ploc,
+        Builder::Sah,
+        Builder::Sbvh,
+        Builder::Reference,
+    ] {
         let bvh = build(&m, &BuildOptions::new(b, HullKind::Obb)).unwrap();
         bvh.validate(&m).unwrap();
         let depth = bvh.stats().depth;
@@ -56,7 +69,12 @@ fn identical_triangles_build_balanced_valid_trees() {
 #[test]
 fn progress_is_reported_in_order_and_ends_at_one() {
     let m = corrugated_roof(RoofParams::default());
-    for b in [Builder::Ploc, Builder::Sah, Builder::Reference] {
+    for b in [
+        Builder::Ploc,
+        Builder::Sah,
+        Builder::Sbvh,
+        Builder::Reference,
+    ] {
         let seen = Arc::new(Mutex::new(Vec::new()));
         let s = seen.clone();
         let opts = BuildOptions {
@@ -66,7 +84,7 @@ fn progress_is_reported_in_order_and_ends_at_one() {
         build(&m, &opts).unwrap();
         let v = seen.lock().unwrap();
         assert_eq!(v.last(), Some(&1.0), "{b}");
-        if b != Builder::Sah {
+        if b == Builder::Ploc || b == Builder::Reference {
             // Clustering reports once per round, as the cluster count falls.
             assert!(
                 v.len() > 3 && v.windows(2).all(|w| w[0] <= w[1]),
@@ -138,4 +156,92 @@ fn top_split_needs_fewer_tests_than_clustering_to_the_root() {
         assert!(split < clustered, "{said}");
         eprintln!("{said}");
     }
+}
+
+/// Diffuse node + triangle tests per ray of the wide form built with `opts`.
+fn diffuse_tests(m: &Mesh, opts: &BuildOptions) -> f64 {
+    use oabvh::rays::standard_rays;
+    use oabvh::{Counters, WideBvh};
+    let bvh = build(m, opts).unwrap();
+    let rays = standard_rays("diffuse", m, &bvh, 64).unwrap();
+    let w = WideBvh::from_bvh(&bvh).unwrap();
+    let mut c = Counters::default();
+    for r in &rays {
+        w.intersect_with(r, &mut c);
+    }
+    (c.node_tests + c.tri_tests) as f64 / c.rays as f64
+}
+
+/// Spatial splits cut the room's large triangles, within the budget, and then need fewer
+/// tests per ray than the same build without them, for both hulls; on the roof, whose
+/// long slanted strips its hulls already fit, they cut nothing.
+#[test]
+fn spatial_splits_need_fewer_tests_within_their_budget() {
+    let room = room();
+    for hull in [HullKind::Obb, HullKind::Aabb] {
+        let opts = BuildOptions::new(Builder::Sbvh, hull);
+        let bvh = build(&room, &opts).unwrap();
+        bvh.validate(&room).unwrap();
+        let s = bvh.stats();
+        assert_eq!(s.triangles, room.len());
+        let budget = (room.len() as f32 * opts.spatial_splits) as usize;
+        assert!(
+            s.references > s.triangles && s.references <= s.triangles + budget,
+            "{hull}: {} pieces of {} triangles",
+            s.references,
+            s.triangles
+        );
+        let none = BuildOptions {
+            spatial_splits: 0.0,
+            ..opts.clone()
+        };
+        assert!(build(&room, &none).unwrap().pieces.is_empty());
+        let (split, whole) = (diffuse_tests(&room, &opts), diffuse_tests(&room, &none));
+        let said = format!(
+            "room {hull}: {split:.1} tests per ray with spatial splits, {whole:.1} without"
+        );
+        assert!(split < whole, "{said}");
+        eprintln!("{said}");
+        let roof = corrugated_roof(RoofParams::default());
+        assert!(
+            build(&roof, &opts).unwrap().pieces.is_empty(),
+            "roof {hull}"
+        );
+    }
+}
+
+/// Validation catches pieces that leave their triangle, that no longer cover it, and a
+/// split hierarchy that lost its pieces.
+#[test]
+fn broken_pieces_fail_validation() {
+    let room = room();
+    let bvh = build(&room, &BuildOptions::new(Builder::Sbvh, HullKind::Aabb)).unwrap();
+    bvh.validate(&room).unwrap();
+    bvh.validate_self().unwrap();
+    let prims = &bvh.prim_ids;
+    // Two slots holding pieces of one triangle.
+    let (a, b) = (0..prims.len())
+        .find_map(|a| {
+            (a + 1..prims.len())
+                .find(|&b| prims[b] == prims[a])
+                .map(|b| (a, b))
+        })
+        .expect("a cut triangle");
+    let fails = |broken: &oabvh::Bvh, with_mesh: &str, alone: &str| {
+        let e = broken.validate(&room).expect_err(with_mesh);
+        assert!(e.contains(with_mesh), "{e}");
+        let e = broken.validate_self().expect_err(alone);
+        assert!(e.contains(alone), "{e}");
+    };
+    let mut off = bvh.clone();
+    let t = off.triangles[a];
+    let normal = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+    off.pieces[a][0] += normal;
+    fails(&off, "is not on triangle", "is not on triangle");
+    let mut twice = bvh.clone();
+    twice.pieces[b] = twice.pieces[a];
+    fails(&twice, "cover area", "cover area");
+    let mut lost = bvh.clone();
+    lost.pieces.clear();
+    fails(&lost, "triangles stored, mesh has", "repeated");
 }

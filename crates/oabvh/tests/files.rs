@@ -4,14 +4,27 @@ use oabvh::io::{from_bytes, to_bytes};
 use oabvh::rays::random_rays;
 use oabvh::{build, BuildOptions, Builder, HullKind, Mesh};
 
+mod common;
+
 #[test]
 fn round_trip_gives_the_same_hits() {
-    let mesh = Mesh::embedded();
-    for hull in [HullKind::Obb, HullKind::Aabb] {
-        let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
-        let back = from_bytes("t.oabvh", &to_bytes(&bvh)).unwrap();
+    for (mesh, builder, hull) in [
+        (Mesh::embedded(), Builder::Ploc, HullKind::Obb),
+        (Mesh::embedded(), Builder::Ploc, HullKind::Aabb),
+        (common::room(), Builder::Sbvh, HullKind::Obb),
+    ] {
+        let bvh = build(&mesh, &BuildOptions::new(builder, hull)).unwrap();
+        assert_eq!(bvh.pieces.is_empty(), builder == Builder::Ploc);
+        let bytes = to_bytes(&bvh);
+        assert_eq!(
+            bytes[6],
+            if bvh.pieces.is_empty() { 1 } else { 2 },
+            "version"
+        );
+        let back = from_bytes("t.oabvh", &bytes).unwrap();
         back.validate(&mesh).unwrap();
         assert_eq!(back.nodes, bvh.nodes);
+        assert_eq!(back.pieces, bvh.pieces);
         for r in random_rays(&mesh, 2000, 5) {
             assert_eq!(back.intersect(&r), bvh.intersect(&r));
         }

@@ -62,6 +62,11 @@ fn subtree_trace_matches_brute_force_over_its_triangles() {
     let rays = rays_for(&m, 20_000);
     for (builder, hull) in ALL_CONFIGS {
         let bvh = build(&m, &BuildOptions::new(builder, hull)).unwrap();
+        let split = !bvh.pieces.is_empty();
+        assert!(
+            !split || builder == oabvh::Builder::Sbvh,
+            "{builder} {hull}"
+        );
         for path in ["", "0", "1", "10", "011", "1101"] {
             let root = bvh.node_at_path(path).unwrap();
             let prims = bvh.subtree_prims(root);
@@ -84,6 +89,13 @@ fn subtree_trace_matches_brute_force_over_its_triangles() {
                     });
                 // Brute force numbers the subset 0..; ties go to the smaller mesh number.
                 match (got, want) {
+                    // Where triangles were split, a subtree holds pieces of some: it
+                    // finds their hits inside its hulls, none nearer than all of theirs.
+                    (Some(g), Some(w)) if split && !path.is_empty() => {
+                        assert!(g.t >= w.t, "{builder} {hull} {path} ray {i}");
+                        assert!(prims.contains(&g.prim), "{builder} {hull} {path} ray {i}");
+                    }
+                    (None, Some(_)) if split && !path.is_empty() => {}
                     (Some(g), Some(w)) => assert_eq!(g.t, w.t, "{builder} {hull} {path} ray {i}"),
                     (g, w) => assert_eq!(g, w, "{builder} {hull} {path} ray {i}"),
                 }

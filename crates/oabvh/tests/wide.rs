@@ -477,6 +477,7 @@ fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
         origin,
         frames: Vec::new(),
         hull: HullKind::Aabb,
+        pieces: Vec::new(),
     };
     w.validate().unwrap();
     let ray = oabvh::Ray::new(Vec3::new(0.0, 0.0, 0.0), Vec3::Z);

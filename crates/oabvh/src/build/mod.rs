@@ -11,6 +11,7 @@ mod options;
 mod ploc;
 mod reference;
 mod sah;
+mod sbvh;
 mod top_split;
 mod tree;
 
@@ -40,12 +41,15 @@ fn run<F: Fitter>(
     opts: &BuildOptions,
     wrap: fn(Vec<F::Hull>) -> Hulls,
 ) -> Bvh {
-    let tree = match opts.builder {
-        Builder::Ploc => ploc::build(f, tris, opts),
-        Builder::Reference => reference::build(f, tris, opts),
-        Builder::Sah => sah::build(f, tris, opts),
+    let bvh = match opts.builder {
+        Builder::Sbvh => {
+            let (tree, pieces, prims) = sbvh::build(f, tris, opts);
+            tree.flatten(tris, Some((&pieces, &prims)), wrap)
+        }
+        Builder::Ploc => ploc::build(f, tris, opts).flatten(tris, None, wrap),
+        Builder::Reference => reference::build(f, tris, opts).flatten(tris, None, wrap),
+        Builder::Sah => sah::build(f, tris, opts).flatten(tris, None, wrap),
     };
-    let bvh = tree.flatten(tris, wrap);
     opts.report(1.0);
     bvh
 }

@@ -13,6 +13,10 @@ pub enum Builder {
     Reference,
     /// Top-down binned SAH over triangle centroids: the conventional baseline.
     Sah,
+    /// Top-down binned SAH with spatial splits (Stich et al. 2009): a node may also be
+    /// divided by a plane that cuts the triangles crossing it, which then sit in several
+    /// leaves as pieces ([`BuildOptions::spatial_splits`]).
+    Sbvh,
 }
 
 impl Builder {
@@ -22,6 +26,7 @@ impl Builder {
             Builder::Ploc => "ploc",
             Builder::Reference => "reference",
             Builder::Sah => "sah",
+            Builder::Sbvh => "sbvh",
         }
     }
 }
@@ -39,8 +44,9 @@ impl FromStr for Builder {
             "ploc" => Ok(Builder::Ploc),
             "reference" => Ok(Builder::Reference),
             "sah" => Ok(Builder::Sah),
+            "sbvh" => Ok(Builder::Sbvh),
             _ => Err(format!(
-                "unknown builder '{s}' (expected ploc, reference or sah)"
+                "unknown builder '{s}' (expected ploc, reference, sah or sbvh)"
             )),
         }
     }
@@ -48,6 +54,9 @@ impl FromStr for Builder {
 
 /// The default [`BuildOptions::ploc_top_split`].
 const TOP_DEFAULT: f32 = 0.25;
+
+/// The default [`BuildOptions::spatial_splits`].
+const SPATIAL_DEFAULT: f32 = 0.3;
 
 /// A callback told the fraction of the build done, from 0 to 1.
 pub type Progress = Arc<dyn Fn(f32) + Send + Sync>;
@@ -67,6 +76,11 @@ pub struct BuildOptions {
     /// four triangles on average), traced the shared meshes' diffuse rays 1.07–1.13× and
     /// the corrugated roof's 1.24× as fast as 0, at the same OBB build time on dragon.
     pub ploc_top_split: f32,
+    /// SBVH: spatial splits may add at most this fraction of the triangle count as pieces
+    /// of cut triangles (at most 4; 0 makes it a plain binned SAH build). The default,
+    /// 0.3, needed 2–13 % fewer node and triangle tests per diffuse ray than 0.1 on the
+    /// architectural scenes (sponza 13 %), and 1 at most 1 % fewer than 0.3.
+    pub spatial_splits: f32,
     /// OBB: a node keeps the axis aligned frame unless an oriented one has at most this
     /// fraction of its surface area.
     pub obb_keep_aabb_ratio: f32,
@@ -83,6 +97,7 @@ impl Default for BuildOptions {
             hull: HullKind::Obb,
             ploc_radius: 8,
             ploc_top_split: TOP_DEFAULT,
+            spatial_splits: SPATIAL_DEFAULT,
             obb_keep_aabb_ratio: 0.9,
             reference_max_triangles: 20_000,
             progress: None,
@@ -97,6 +112,7 @@ impl fmt::Debug for BuildOptions {
             .field("hull", &self.hull)
             .field("ploc_radius", &self.ploc_radius)
             .field("ploc_top_split", &self.ploc_top_split)
+            .field("spatial_splits", &self.spatial_splits)
             .field("obb_keep_aabb_ratio", &self.obb_keep_aabb_ratio)
             .field("reference_max_triangles", &self.reference_max_triangles)
             .finish_non_exhaustive()
@@ -121,6 +137,16 @@ impl BuildOptions {
             0.0
         };
         ((n as f64 * f as f64).ceil() as usize).clamp(1, n.max(1))
+    }
+
+    /// SBVH: how many pieces spatial splits may add for `n` triangles.
+    pub(crate) fn spatial_budget(&self, n: usize) -> usize {
+        let f = if self.spatial_splits.is_finite() {
+            self.spatial_splits.clamp(0.0, 4.0)
+        } else {
+            0.0
+        };
+        (n as f64 * f as f64) as usize
     }
 
     pub(crate) fn report(&self, fraction: f32) {

@@ -34,8 +34,8 @@ const PARALLEL_NODES: u32 = 16_384;
 struct Out<'a, H> {
     nodes: &'a mut [Node],
     hulls: &'a mut [H],
+    /// Leaf ids, in leaf order.
     prims: &'a mut [u32],
-    tris: &'a mut [[Vec3; 3]],
     /// Index of `nodes[0]` in the whole array.
     base: u32,
     /// Index of `prims[0]` in the whole array.
@@ -63,26 +63,50 @@ impl<H: Hull> BuildTree<H> {
     /// next free pair when it is visited, left subtree before right); triangles in leaf
     /// order. Each subtree's descendants occupy one contiguous range, so disjoint subtrees
     /// are written in parallel.
-    pub fn flatten(&self, tris: &[[Vec3; 3]], wrap: impl FnOnce(Vec<H>) -> Hulls) -> Bvh {
+    ///
+    /// `tris` are the mesh's triangles. Where the build split them, leaves are `pieces`
+    /// and `prims` maps each leaf to its triangle (otherwise leaf id = triangle number).
+    pub fn flatten(
+        &self,
+        tris: &[[Vec3; 3]],
+        pieces: Option<(&[[Vec3; 3]], &[u32])>,
+        wrap: impl FnOnce(Vec<H>) -> Hulls,
+    ) -> Bvh {
         let total = 2 * self.n - 1;
         let sizes = self.sizes();
         // Filled in parallel: the first touch of fresh pages (page faults) is most of the
         // cost of these large buffers.
         let mut nodes = par_filled(total, Node::default());
         let mut hulls = par_filled(total, H::default());
-        let mut prim_ids = par_filled(self.n, 0u32);
-        let mut triangles = par_filled(self.n, [Vec3::ZERO; 3]);
+        // Leaf ids in leaf order, then what they stand for.
+        let mut leaf_ids = par_filled(self.n, 0u32);
         let (root_node, desc_nodes) = nodes.split_first_mut().expect("at least one node");
         let (root_hull, desc_hulls) = hulls.split_first_mut().expect("at least one hull");
         let out = Out {
             nodes: desc_nodes,
             hulls: desc_hulls,
-            prims: &mut prim_ids,
-            tris: &mut triangles,
+            prims: &mut leaf_ids,
             base: 1,
             tri_base: 0,
         };
-        self.fill(self.root, root_node, root_hull, out, &sizes, tris);
+        self.fill(self.root, root_node, root_hull, out, &sizes);
+        let (prim_ids, pieces) = match pieces {
+            // Pieces are kept where some triangle was cut.
+            Some((p, prims)) if p.len() > tris.len() => (
+                leaf_ids.par_iter().map(|&l| prims[l as usize]).collect(),
+                leaf_ids.par_iter().map(|&l| p[l as usize]).collect(),
+            ),
+            Some((_, prims)) => (
+                leaf_ids.par_iter().map(|&l| prims[l as usize]).collect(),
+                Vec::new(),
+            ),
+            None => (leaf_ids, Vec::new()),
+        };
+        let mut triangles = crate::memory::huge_vec(self.n);
+        prim_ids
+            .par_iter()
+            .map(|&p| prepared_triangle(tris[p as usize]))
+            .collect_into_vec(&mut triangles);
         let bounds = triangles
             .par_iter()
             .fold(|| Aabb::EMPTY, |b, t| b.union(&Aabb::from_points(t)))
@@ -93,18 +117,11 @@ impl<H: Hull> BuildTree<H> {
             prim_ids,
             triangles,
             bounds,
+            pieces,
         }
     }
 
-    fn fill(
-        &self,
-        id: u32,
-        node: &mut Node,
-        hull: &mut H,
-        out: Out<H>,
-        sizes: &[u32],
-        tris: &[[Vec3; 3]],
-    ) {
+    fn fill(&self, id: u32, node: &mut Node, hull: &mut H, out: Out<H>, sizes: &[u32]) {
         *hull = self.hulls[id as usize];
         if (id as usize) < self.n {
             *node = Node {
@@ -112,11 +129,10 @@ impl<H: Hull> BuildTree<H> {
                 count: 1,
             };
             out.prims[0] = id;
-            out.tris[0] = prepared_triangle(tris[id as usize]);
             return;
         }
         if sizes[id as usize] <= PARALLEL_NODES {
-            return self.fill_sequential(id, node, out, sizes, tris);
+            return self.fill_sequential(id, node, out, sizes);
         }
         let [l, r] = self.children[id as usize - self.n];
         *node = Node {
@@ -132,12 +148,10 @@ impl<H: Hull> BuildTree<H> {
         let (l_hulls, r_hulls) = rest_h.split_at_mut(ls as usize - 1);
         let l_leaves = ls.div_ceil(2);
         let (l_prims, r_prims) = out.prims.split_at_mut(l_leaves as usize);
-        let (l_tris, r_tris) = out.tris.split_at_mut(l_leaves as usize);
         let left = Out {
             nodes: l_nodes,
             hulls: l_hulls,
             prims: l_prims,
-            tris: l_tris,
             base: out.base + 2,
             tri_base: out.tri_base,
         };
@@ -145,25 +159,17 @@ impl<H: Hull> BuildTree<H> {
             nodes: r_nodes,
             hulls: r_hulls,
             prims: r_prims,
-            tris: r_tris,
             base: out.base + 2 + ls - 1,
             tri_base: out.tri_base + l_leaves,
         };
         rayon::join(
-            || self.fill(l, &mut ln[0], &mut lh[0], left, sizes, tris),
-            || self.fill(r, &mut rn[0], &mut rh[0], right, sizes, tris),
+            || self.fill(l, &mut ln[0], &mut lh[0], left, sizes),
+            || self.fill(r, &mut rn[0], &mut rh[0], right, sizes),
         );
     }
 
     /// The same layout with an explicit stack, for a subtree whose root's hull is written.
-    fn fill_sequential(
-        &self,
-        id: u32,
-        node: &mut Node,
-        out: Out<H>,
-        sizes: &[u32],
-        tris: &[[Vec3; 3]],
-    ) {
+    fn fill_sequential(&self, id: u32, node: &mut Node, out: Out<H>, sizes: &[u32]) {
         // (id, slot relative to out.base, base of its descendants, its first triangle)
         let mut stack: Vec<(u32, u32, u32, u32)> = Vec::new();
         let mut visit =
@@ -171,7 +177,6 @@ impl<H: Hull> BuildTree<H> {
                 if (id as usize) < self.n {
                     let k = (tri_base - out.tri_base) as usize;
                     out.prims[k] = id;
-                    out.tris[k] = prepared_triangle(tris[id as usize]);
                     return Node {
                         first: tri_base,
                         count: 1,

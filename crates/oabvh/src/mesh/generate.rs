@@ -75,6 +75,40 @@ pub fn random_soup(count: usize, seed: u64, extent: f32, size: f32) -> Mesh {
     }
 }
 
+/// A closed cubic room of side 10 (each wall two triangles) holding `count` small random
+/// triangles ([`random_soup`], at most 0.8 across) and two large slanted triangles across
+/// it: large triangles over small geometry, as in architectural scenes, where spatial
+/// splits pay.
+pub fn clutter_room(count: usize, seed: u64) -> Mesh {
+    let mut m = random_soup(count, seed, 10.0, 0.8);
+    let base = m.positions.len() as u32;
+    let corner = |i: u32| Vec3::new((i & 1) as f32, (i >> 1 & 1) as f32, (i >> 2) as f32) * 10.0;
+    m.positions.extend((0..8).map(corner));
+    m.positions.extend([
+        Vec3::new(0.5, 0.5, 0.5),
+        Vec3::new(9.5, 4.0, 9.0),
+        Vec3::new(1.0, 9.5, 6.0),
+        Vec3::new(9.0, 0.5, 1.0),
+        Vec3::new(0.5, 6.0, 9.5),
+        Vec3::new(8.0, 9.5, 4.0),
+    ]);
+    for [a, b, c, d] in [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ] {
+        m.triangles.push([base + a, base + b, base + c]);
+        m.triangles.push([base + a, base + c, base + d]);
+    }
+    m.triangles
+        .extend([[8, 9, 10], [11, 12, 13]].map(|t| t.map(|i| base + i)));
+    m.name = format!("<clutter room {count}>");
+    m
+}
+
 /// Shape of a [`corrugated_roof`].
 #[derive(Clone, Copy, Debug)]
 pub struct RoofParams {

@@ -4,7 +4,7 @@ mod generate;
 mod obj;
 mod ply;
 
-pub use generate::{corrugated_roof, random_soup, uv_sphere, RoofParams};
+pub use generate::{clutter_room, corrugated_roof, random_soup, uv_sphere, RoofParams};
 
 use crate::error::InputError;
 use crate::geom::Aabb;

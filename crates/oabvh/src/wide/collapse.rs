@@ -287,7 +287,7 @@ impl ChoicePass<'_> {
         p.range[k] = if node.is_leaf() {
             let (s, e) = (node.first, node.first + node.count);
             if self.oriented {
-                let tris = bvh.triangles.get(s as usize..e as usize).unwrap_or(&[]);
+                let tris = bvh.bounded().get(s as usize..e as usize).unwrap_or(&[]);
                 p.boxes[k] = Aabb::from_points(tris.iter().flatten());
             }
             (s, e)
@@ -432,11 +432,26 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         .par_iter()
         .map(fill)
         .unzip_into_vecs(&mut blocks, &mut prim_ids);
+    // Where the build split triangles, what each lane's boxes bound (for validation).
+    let pieces: Vec<[Vec3; 3]> = if bvh.pieces.is_empty() {
+        Vec::new()
+    } else {
+        block_src
+            .par_iter()
+            .flat_map_iter(|&(first, n)| {
+                (0..LANES as u32).map(move |lane| match lane < n {
+                    true => bvh.pieces[(first + lane) as usize],
+                    false => [Vec3::ZERO; 3],
+                })
+            })
+            .collect()
+    };
     let origin = bvh.bounds.center();
     let (nodes, frames) = fit_nodes(bvh, origin, plans, &ranges, &boxes, opts.rotation_cost);
     Ok(WideBvh {
         frames,
         nodes,
+        pieces,
         prim_ids: prim_ids.into_flattened(),
         blocks,
         bounds: bvh.bounds,
@@ -620,7 +635,7 @@ fn choose_frames_by(
     let Hulls::Obb(h) = &bvh.hulls else {
         return (vec![IDENTITY; plans.len()], false);
     };
-    let tris = &bvh.triangles;
+    let tris = bvh.bounded();
     let sub = |b: u32| {
         let (s, e) = ranges[b as usize];
         &tris[s as usize..e as usize]
@@ -716,7 +731,7 @@ fn fit_nodes(
     rotation_cost: f32,
 ) -> (Vec<WideNode>, Vec<FrameColumns>) {
     let frames = choose_frames(bvh, origin, &plans, ranges, rotation_cost);
-    let tris = &bvh.triangles;
+    let tris = bvh.bounded();
     let sub = |b: u32| {
         let (s, e) = ranges[b as usize];
         &tris[s as usize..e as usize]

@@ -173,6 +173,9 @@ pub struct WideBvh {
     pub frames: Vec<FrameColumns>,
     /// The hull kind of the binary hierarchy it came from.
     pub hull: HullKind,
+    /// Where the build split triangles ([`crate::Bvh::pieces`]): the piece each lane's
+    /// boxes bound (`4·block + lane`; zeros in lanes without a triangle). Empty otherwise.
+    pub pieces: Vec<[Vec3; 3]>,
 }
 
 /// Summary figures of a wide hierarchy.
@@ -254,12 +257,14 @@ impl WideBvh {
                 .count(),
             bytes: self.nodes.len() * std::mem::size_of::<WideNode>()
                 + self.frames.len() * std::mem::size_of::<FrameColumns>()
-                + self.blocks.len() * (std::mem::size_of::<TriBlock>() + 4 * LANES),
+                + self.blocks.len() * (std::mem::size_of::<TriBlock>() + 4 * LANES)
+                + self.pieces.len() * std::mem::size_of::<[Vec3; 3]>(),
         }
     }
 
     /// Checks links (every node reached once, every block in exactly one leaf, every
-    /// triangle number once) and that every child box holds every vertex under it, exactly
+    /// triangle number once, or at least once where the build split triangles) and that
+    /// every child box holds every vertex (of the pieces, where split) under it, exactly
     /// by its definition.
     pub fn validate(&self) -> Result<(), String> {
         let nn = self.nodes.len();
@@ -276,7 +281,23 @@ impl WideBvh {
                 self.prim_ids.len()
             ));
         }
-        let tris = self.prim_ids.iter().filter(|&&p| p != u32::MAX).count();
+        let split = !self.pieces.is_empty();
+        if split && self.pieces.len() != self.prim_ids.len() {
+            return Err(format!(
+                "{} pieces for {} lanes",
+                self.pieces.len(),
+                self.prim_ids.len()
+            ));
+        }
+        let tris = match split {
+            false => self.prim_ids.iter().filter(|&&p| p != u32::MAX).count(),
+            true => self
+                .prim_ids
+                .iter()
+                .filter(|&&p| p != u32::MAX)
+                .max()
+                .map_or(0, |&m| m as usize + 1),
+        };
         let mut seen_node = vec![false; nn];
         let mut seen_block = vec![false; nb];
         let mut seen_prim = vec![false; tris];
@@ -339,13 +360,18 @@ impl WideBvh {
                                     continue;
                                 }
                                 if prim as usize >= tris
-                                    || std::mem::replace(&mut seen_prim[prim as usize], true)
+                                    || (std::mem::replace(&mut seen_prim[prim as usize], true)
+                                        && !split)
                                 {
                                     return Err(format!(
                                         "block {b}: lane {l} has triangle number {prim}, out of range or repeated"
                                     ));
                                 }
-                                for v in tri.into_iter().flatten() {
+                                let bounded = match split {
+                                    true => Some(self.pieces[b * LANES + l]),
+                                    false => tri,
+                                };
+                                for v in bounded.into_iter().flatten() {
                                     if let Some((bn, bl)) = holds(&sub, v) {
                                         return Err(format!(
                                             "wide node {bn}: child {bl}'s box does not hold vertex {v} of triangle {prim}"
@@ -363,6 +389,9 @@ impl WideBvh {
         }
         if let Some(b) = seen_block.iter().position(|s| !s) {
             return Err(format!("block {b} is in no leaf"));
+        }
+        if let Some(p) = seen_prim.iter().position(|s| !s) {
+            return Err(format!("triangle {p} is in no leaf"));
         }
         Ok(())
     }

@@ -40,11 +40,13 @@ pub fn repo_mesh(name: &str) -> Mesh {
     Mesh::load(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
-pub const ALL_CONFIGS: [(Builder, HullKind); 6] = [
+pub const ALL_CONFIGS: [(Builder, HullKind); 8] = [
     (Builder::Ploc, HullKind::Obb),
     (Builder::Ploc, HullKind::Aabb),
     (Builder::Sah, HullKind::Aabb),
     (Builder::Sah, HullKind::Obb),
+    (Builder::Sbvh, HullKind::Obb),
+    (Builder::Sbvh, HullKind::Aabb),
     (Builder::Reference, HullKind::Obb),
     (Builder::Reference, HullKind::Aabb),
 ];
@@ -152,4 +154,10 @@ pub fn check_options_against_brute(mesh: &Mesh, rays: &[Ray], options: &[BuildOp
         );
     }
     hits
+}
+
+/// A room of clutter under large walls ([`oabvh::mesh::clutter_room`]): the large
+/// triangles over small geometry that spatial splits are for.
+pub fn room() -> Mesh {
+    oabvh::mesh::clutter_room(3000, 21)
 }
