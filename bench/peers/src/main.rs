@@ -400,6 +400,9 @@ fn main() {
             ),
             ("oabvh sah+aabb", oab(Builder::Sah, HullKind::Aabb, r, top)),
             ("oabvh sah+obb", oab(Builder::Sah, HullKind::Obb, r, top)),
+            // Binned SAH with spatial splits (default budget): the high quality build.
+            ("oabvh sbvh+obb", oab(Builder::Sbvh, HullKind::Obb, r, top)),
+            ("oabvh sbvh+aabb", oab(Builder::Sbvh, HullKind::Aabb, r, top)),
             ("embree low", emb(embree3::BuildQuality::LOW)),
             ("embree medium", emb(embree3::BuildQuality::MEDIUM)),
             ("embree high", emb(embree3::BuildQuality::HIGH)),

@@ -24,6 +24,8 @@ fn main() {
         (Builder::Ploc, HullKind::Obb),
         (Builder::Sah, HullKind::Aabb),
         (Builder::Sah, HullKind::Obb),
+        (Builder::Sbvh, HullKind::Aabb),
+        (Builder::Sbvh, HullKind::Obb),
     ] {
         let mut times: Vec<f64> = (0..runs)
             .map(|_| {

@@ -13,13 +13,15 @@ use oabvh::{build, BuildOptions, Builder, HullKind, Mesh};
 use rayon::prelude::*;
 use std::time::Instant;
 
-const CONFIGS: [(Builder, HullKind); 6] = [
+const CONFIGS: [(Builder, HullKind); 8] = [
     (Builder::Ploc, HullKind::Obb),
     (Builder::Ploc, HullKind::Aabb),
     (Builder::Reference, HullKind::Obb),
     (Builder::Reference, HullKind::Aabb),
     (Builder::Sah, HullKind::Aabb),
     (Builder::Sah, HullKind::Obb),
+    (Builder::Sbvh, HullKind::Aabb),
+    (Builder::Sbvh, HullKind::Obb),
 ];
 
 fn main() {
@@ -97,9 +99,14 @@ fn main() {
                     c.tri_tests_per_ray()
                 ));
             }
+            // A split hierarchy's pieces, beside the triangle count.
+            let refs = bvh.stats().references;
+            let count = match refs > mesh.len() {
+                true => format!("{} ({refs} pieces)", mesh.len()),
+                false => mesh.len().to_string(),
+            };
             println!(
-                "| {name} | {} | {b}+{h} | {ms:.0} | {:.1} | {} |",
-                mesh.len(),
+                "| {name} | {count} | {b}+{h} | {ms:.0} | {:.1} | {} |",
                 bvh.sah_cost(),
                 cells.join(" | ")
             );
