@@ -43,9 +43,11 @@ impl Scene {
         }
     }
 
-    /// Prepares a hierarchy alone (its stored triangles give the mesh order back).
+    /// Prepares a hierarchy alone (its stored triangles give the mesh order back; a
+    /// triangle split into pieces is stored once per piece, the same each time).
     pub fn from_bvh(bvh: Bvh) -> Self {
-        let mut tris = vec![[Vec3::ZERO; 3]; bvh.triangles.len()];
+        let n = bvh.prim_ids.iter().max().map_or(0, |&m| m as usize + 1);
+        let mut tris = vec![[Vec3::ZERO; 3]; n];
         for (t, &p) in bvh.triangles.iter().zip(&bvh.prim_ids) {
             tris[p as usize] = *t;
         }

@@ -414,6 +414,7 @@ impl Bvh {
         use glam::DVec3;
         let mut first = vec![u32::MAX; prims];
         let mut area = vec![0f64; prims];
+        let mut count = vec![0u32; prims];
         for (t, (&p, piece)) in self.prim_ids.iter().zip(&self.pieces).enumerate() {
             let p = p as usize;
             let stored = self.triangles[t];
@@ -431,8 +432,7 @@ impl Bvh {
             let (e1, e2) = (tri[1] - tri[0], tri[2] - tri[0]);
             let n = e1.cross(e2);
             let size = e1.length().max(e2.length()).max((tri[2] - tri[1]).length());
-            // Rounding of the cuts: a few f32 steps of the triangle's size.
-            let tol = 1e-5 * size.max(f64::MIN_POSITIVE);
+            let tol = cut_rounding(&tri) + 1e-5 * size;
             let nn = n.length_squared();
             for v in piece {
                 let inside = if nn > 0.0 {
@@ -456,6 +456,7 @@ impl Bvh {
                 }
             }
             area[p] += (piece[1] - piece[0]).cross(piece[2] - piece[0]).length() / 2.0;
+            count[p] += 1;
         }
         for (p, &a) in area.iter().enumerate() {
             let stored = self.triangles[first[p] as usize];
@@ -469,7 +470,10 @@ impl Bvh {
             }
             .map(|v| v.as_dvec3());
             let want = (tri[1] - tri[0]).cross(tri[2] - tri[0]).length() / 2.0;
-            if (a - want).abs() > 1e-4 * want + 1e-12 {
+            let perimeter: f64 = (0..3).map(|i| (tri[(i + 1) % 3] - tri[i]).length()).sum();
+            // Each piece's corners may sit a rounding away from where they belong.
+            let tol = 1e-4 * want + count[p] as f64 * perimeter * cut_rounding(&tri);
+            if (a - want).abs() > tol {
                 return Err(format!(
                     "the pieces of triangle {p} cover area {a}, the triangle has {want}"
                 ));
@@ -477,4 +481,11 @@ impl Bvh {
         }
         Ok(())
     }
+}
+
+/// How far a cut point may be from where it belongs: the cuts compute corners in f32, a
+/// few roundings of the coordinates' magnitude each, nested at most a few dozen deep.
+fn cut_rounding(tri: &[glam::DVec3; 3]) -> f64 {
+    let m = tri.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max);
+    64.0 * f32::EPSILON as f64 * m.max(f64::MIN_POSITIVE)
 }

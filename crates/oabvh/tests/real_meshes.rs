@@ -14,11 +14,13 @@ fn rays_for(mesh: &Mesh) -> Vec<oabvh::Ray> {
     rays
 }
 
-const NO_REFERENCE: [(Builder, HullKind); 4] = [
+const NO_REFERENCE: [(Builder, HullKind); 6] = [
     (Builder::Ploc, HullKind::Obb),
     (Builder::Ploc, HullKind::Aabb),
     (Builder::Sah, HullKind::Aabb),
     (Builder::Sah, HullKind::Obb),
+    (Builder::Sbvh, HullKind::Obb),
+    (Builder::Sbvh, HullKind::Aabb),
 ];
 
 #[test]
