@@ -70,8 +70,12 @@ fn build_json_has_the_spec_keys() {
 
 /// `oabvh build --json` of the teapot with `extra` arguments, which must succeed.
 fn teapot_build_json(extra: &[&str]) -> serde_json::Value {
-    let t = teapot();
-    let mut args = vec!["build", "--json", &t];
+    build_json(&teapot(), extra)
+}
+
+/// `oabvh build --json` of `mesh` with `extra` arguments, which must succeed.
+fn build_json(mesh: &str, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["build", "--json", mesh];
     args.extend_from_slice(extra);
     let out = oabvh(&args);
     assert!(
@@ -166,15 +170,9 @@ fn sbvh_cuts_within_its_budget_and_traces_exactly() {
     let t = room.to_str().unwrap().to_string();
     let n = mesh.len() as u64;
     let refs = |extra: &[&str]| {
-        let mut args = vec!["build", "--json", &t, "--builder", "sbvh"];
+        let mut args = vec!["--builder", "sbvh"];
         args.extend_from_slice(extra);
-        let out = oabvh(&args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = build_json(&t, &args);
         assert_eq!(v["triangles"], n);
         (
             v["spatial_splits"].as_f64().unwrap(),

@@ -486,6 +486,9 @@ impl Bvh {
 /// How far a cut point may be from where it belongs: the cuts compute corners in f32, a
 /// few roundings of the coordinates' magnitude each, nested at most a few dozen deep.
 fn cut_rounding(tri: &[glam::DVec3; 3]) -> f64 {
-    let m = tri.iter().map(|v| v.abs().max_element()).fold(0.0, f64::max);
+    let m = tri
+        .iter()
+        .map(|v| v.abs().max_element())
+        .fold(0.0, f64::max);
     64.0 * f32::EPSILON as f64 * m.max(f64::MIN_POSITIVE)
 }

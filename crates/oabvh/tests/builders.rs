@@ -122,8 +122,6 @@ fn reference_ignores_the_top_split() {
 /// the shared meshes).
 #[test]
 fn top_split_needs_fewer_tests_than_clustering_to_the_root() {
-    use oabvh::rays::standard_rays;
-    use oabvh::{Counters, WideBvh};
     let bunny = Mesh::load(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/assets/bunny-small.obj"
@@ -139,14 +137,7 @@ fn top_split_needs_fewer_tests_than_clustering_to_the_root() {
                 ploc_top_split: f,
                 ..BuildOptions::new(Builder::Ploc, hull)
             };
-            let bvh = build(m, &opts).unwrap();
-            let rays = standard_rays("diffuse", m, &bvh, 64).unwrap();
-            let w = WideBvh::from_bvh(&bvh).unwrap();
-            let mut c = Counters::default();
-            for r in &rays {
-                w.intersect_with(r, &mut c);
-            }
-            (c.node_tests + c.tri_tests) as f64 / c.rays as f64
+            diffuse_tests(m, &opts)
         };
         let (split, clustered) = (tests(BuildOptions::default().ploc_top_split), tests(0.0));
         let said = format!(
@@ -207,6 +198,23 @@ fn spatial_splits_need_fewer_tests_within_their_budget() {
             build(&roof, &opts).unwrap().pieces.is_empty(),
             "roof {hull}"
         );
+        // The wide form tests each triangle once per leaf, however many of its pieces
+        // the leaf's box bounds.
+        let w = oabvh::WideBvh::from_bvh(&bvh).unwrap();
+        w.validate().unwrap();
+        let mut leaves = 0;
+        for n in &w.nodes {
+            for lane in 0..n.len as usize {
+                if let Err((first, count)) = n.child(lane) {
+                    let start = first as usize * 4;
+                    let ids = &w.prim_ids[start..start + count as usize];
+                    let once = ids.iter().enumerate().all(|(k, p)| !ids[..k].contains(p));
+                    assert!(once, "{hull}: a leaf repeats a triangle: {ids:?}");
+                    leaves += 1;
+                }
+            }
+        }
+        assert!(leaves > 0);
     }
 }
 

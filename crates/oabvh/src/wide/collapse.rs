@@ -416,10 +416,10 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
         .collect_into_vec(&mut areas);
     let (ranges, leaf, boxes, split) = leaf_choice(bvh, &areas, opts)?;
     let (plans, block_src) = plan(bvh, &leaf, &ranges, &split);
-    let fill = |&(first, n): &(u32, u32)| {
+    let fill = |(slots, n): &BlockSrc| {
         let mut block = TriBlock::EMPTY;
         let mut prims = [u32::MAX; LANES];
-        for (lane, i) in (first..first + n).enumerate() {
+        for (lane, &i) in slots[..*n as usize].iter().enumerate() {
             block.set(lane, &bvh.triangles[i as usize]);
             prims[lane] = bvh.prim_ids[i as usize];
         }
@@ -438,9 +438,9 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     } else {
         block_src
             .par_iter()
-            .flat_map_iter(|&(first, n)| {
-                (0..LANES as u32).map(move |lane| match lane < n {
-                    true => bvh.pieces[(first + lane) as usize],
+            .flat_map_iter(|&(slots, n)| {
+                (0..LANES).map(move |lane| match lane < n as usize {
+                    true => bvh.pieces[slots[lane] as usize],
                     false => [Vec3::ZERO; 3],
                 })
             })
@@ -460,14 +460,31 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     })
 }
 
+/// A leaf block's stored triangles (in the binary hierarchy's order) and how many.
+type BlockSrc = ([u32; LANES], u32);
+
+/// The stored triangles of binary leaf range `s..e` that a wide leaf keeps: all of them,
+/// or where the build split triangles, the first of each triangle's pieces (the leaf
+/// tests whole triangles, and its box bounds every piece in the range).
+fn leaf_slots(bvh: &Bvh, s: u32, e: u32) -> Vec<u32> {
+    let mut kept: Vec<u32> = Vec::with_capacity((e - s) as usize);
+    for i in s..e {
+        let prim = bvh.prim_ids[i as usize];
+        if bvh.pieces.is_empty() || !kept.iter().any(|&k| bvh.prim_ids[k as usize] == prim) {
+            kept.push(i);
+        }
+    }
+    kept
+}
+
 /// The wide nodes' children (binary nodes, as the SAH's split table spreads each wide
-/// node's subtree over its eight slots) and each leaf block's first triangle and count.
+/// node's subtree over its eight slots) and each leaf block's stored triangles.
 fn plan(
     bvh: &Bvh,
     leaf: &[bool],
     ranges: &[(u32, u32)],
     split: &[Split],
-) -> (Vec<Plan>, Vec<(u32, u32)>) {
+) -> (Vec<Plan>, Vec<BlockSrc>) {
     // Binary node b's subtree over `slots` slots, appended to `o`. Each step down leaves
     // fewer slots, so this recurses at most eight deep.
     fn spread(bvh: &Bvh, leaf: &[bool], split: &[Split], b: u32, slots: usize, o: &mut Opened) {
@@ -510,9 +527,8 @@ fn plan(
     };
     let mut plans: Vec<Plan> = Vec::new();
     let mut next = 1u32;
-    // Each block's first triangle (in the binary hierarchy's order) and triangle count,
-    // blocks handed out leaf by leaf as leaves are met.
-    let mut block_src: Vec<(u32, u32)> = Vec::new();
+    // Each block's stored triangles, blocks handed out leaf by leaf as leaves are met.
+    let mut block_src: Vec<BlockSrc> = Vec::new();
     let mut level = vec![0u32];
     while !level.is_empty() {
         let opened: Vec<Opened> = level
@@ -525,12 +541,13 @@ fn plan(
             let mut refs = [0u32; WIDTH];
             for ((r, &(s, e)), &kid) in refs.iter_mut().zip(&o.spans).zip(&o.kids).take(o.len) {
                 *r = if s < e {
-                    let r = leaf_ref(block_src.len() as u32, e - s);
-                    block_src.extend(
-                        (s..e)
-                            .step_by(LANES)
-                            .map(|f| (f, (e - f).min(LANES as u32))),
-                    );
+                    let kept = leaf_slots(bvh, s, e);
+                    let r = leaf_ref(block_src.len() as u32, kept.len() as u32);
+                    block_src.extend(kept.chunks(LANES).map(|c| {
+                        let mut slots = [0; LANES];
+                        slots[..c.len()].copy_from_slice(c);
+                        (slots, c.len() as u32)
+                    }));
                     r
                 } else {
                     below.push(kid);
