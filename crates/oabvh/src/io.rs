@@ -1,6 +1,6 @@
 //! `.oabvh` files: a hierarchy with its triangles, little endian.
 //!
-//! Layout: magic `OABVH\0`, version u16 (1), hull kind u8 (0 AABB, 1 OBB), a zero byte,
+//! Layout: magic `OABVH\0`, version u16 (1, or 2 with pieces), hull kind u8 (0 AABB, 1 OBB), a zero byte,
 //! node count u64, triangle count u64, then the nodes (first u32, count u32), the hulls
 //! (AABB: min xyz, max xyz; OBB: centre xyz, three axes xyz, half extents xyz; f32), the
 //! triangle numbers (u32) and the triangles' corners (9 f32 each). Version 2 (written
@@ -15,8 +15,9 @@ use glam::Vec3;
 use std::path::Path;
 
 const MAGIC: &[u8; 6] = b"OABVH\0";
-/// Without pieces; with them.
+/// The version of files without pieces.
 const VERSION: u16 = 1;
+/// The version of files with [`Bvh::pieces`] (hierarchies whose build split triangles).
 const VERSION_PIECES: u16 = 2;
 const HEADER: usize = 6 + 2 + 2 + 8 + 8;
 
