@@ -23,7 +23,8 @@ pub struct BenchArgs {
     /// Camera resolution of the ray sets (SPEC.md: 512)
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=4096))]
     res: u32,
-    /// Only this builder (default: ploc, sah, and reference where the mesh is small enough)
+    /// Only this builder (default: ploc, sah, sbvh, and reference where the mesh is small
+    /// enough)
     #[arg(long)]
     builder: Option<Builder>,
     /// Only this hull (default: both)

@@ -96,10 +96,11 @@ fn cmd_view(a: ViewArgs) -> Result<(), String> {
 
 #[derive(Args)]
 pub(crate) struct Common {
-    /// Hull type
+    /// Hull type: obb or aabb
     #[arg(long, default_value = "obb")]
     pub(crate) hull: HullKind,
-    /// Builder
+    /// Builder: ploc, reference (exact clustering, small meshes), sah or sbvh (SAH with
+    /// spatial splits)
     #[arg(long, default_value = "ploc")]
     pub(crate) builder: Builder,
     /// Worker threads (default: all cores)
