@@ -241,13 +241,11 @@ impl Bvh {
     /// Triangles, nodes, leaves, depth and SAH cost.
     pub fn stats(&self) -> BvhStats {
         let depths = self.node_depths();
+        // With pieces, every triangle number up to the largest is stored (validate).
         let triangles = if self.pieces.is_empty() {
             self.triangles.len()
         } else {
-            let mut ids = self.prim_ids.clone();
-            ids.sort_unstable();
-            ids.dedup();
-            ids.len()
+            self.prim_ids.iter().max().map_or(0, |&m| m as usize + 1)
         };
         BvhStats {
             triangles,

@@ -16,33 +16,50 @@ pub(crate) trait Binned {
     fn count(&self) -> u32;
 }
 
-/// A bin: the box of its items (as SIMD vectors) and their triangle count.
+/// A box as two SIMD vectors, growing: the unit of the binned costs.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Bounds {
+    pub lo: Vec3A,
+    pub hi: Vec3A,
+}
+
+impl Bounds {
+    pub const EMPTY: Bounds = Bounds {
+        lo: Vec3A::INFINITY,
+        hi: Vec3A::NEG_INFINITY,
+    };
+
+    #[inline(always)]
+    pub fn grow(&mut self, lo: Vec3A, hi: Vec3A) {
+        self.lo = self.lo.min(lo);
+        self.hi = self.hi.max(hi);
+    }
+
+    /// Half the surface area (0 when empty), the unit of [`Choice::cost`].
+    #[inline(always)]
+    pub fn half_area(&self) -> f32 {
+        let e = (self.hi - self.lo).max(Vec3A::ZERO);
+        e.x * e.y + e.y * e.z + e.z * e.x
+    }
+}
+
+/// A bin: the box of its items and their triangle count.
 #[derive(Clone, Copy)]
 struct Bin {
-    lo: Vec3A,
-    hi: Vec3A,
+    b: Bounds,
     count: u32,
 }
 
 impl Bin {
     const EMPTY: Bin = Bin {
-        lo: Vec3A::INFINITY,
-        hi: Vec3A::NEG_INFINITY,
+        b: Bounds::EMPTY,
         count: 0,
     };
 
     #[inline(always)]
     fn add(&mut self, o: &Bin) {
-        self.lo = self.lo.min(o.lo);
-        self.hi = self.hi.max(o.hi);
+        self.b.grow(o.b.lo, o.b.hi);
         self.count += o.count;
-    }
-
-    /// Half the surface area (0 for an empty bin).
-    #[inline(always)]
-    fn half_area(&self) -> f32 {
-        let e = (self.hi - self.lo).max(Vec3A::ZERO);
-        e.x * e.y + e.y * e.z + e.z * e.x
     }
 }
 
@@ -58,7 +75,7 @@ pub(crate) struct Choice {
     scale: Vec3A,
     top: Vec3A,
     /// The boxes (lo, hi) of the items going first and of the others.
-    pub sides: [(Vec3A, Vec3A); 2],
+    pub sides: [Bounds; 2],
 }
 
 impl Choice {
@@ -98,12 +115,14 @@ pub(crate) fn best_in<const N: usize, T: Binned>(items: &[T]) -> Option<Choice> 
     let mut bins = [[Bin::EMPTY; N]; 3];
     for c in items.iter() {
         let b = Bin {
-            lo: c.lo(),
-            hi: c.hi(),
+            b: Bounds {
+                lo: c.lo(),
+                hi: c.hi(),
+            },
             count: c.count(),
         };
         // Bin coordinates on all three axes at once (truncated towards zero).
-        let k = ((b.lo + b.hi - lo) * scale).min(top).as_uvec3();
+        let k = ((b.b.lo + b.b.hi - lo) * scale).min(top).as_uvec3();
         for axis in 0..3 {
             bins[axis][k[axis] as usize].add(&b);
         }
@@ -127,7 +146,7 @@ pub(crate) fn best_in<const N: usize, T: Binned>(items: &[T]) -> Option<Choice> 
             if left.count == 0 || r.count == 0 {
                 continue;
             }
-            let cost = left.count as f32 * left.half_area() + r.count as f32 * r.half_area();
+            let cost = left.count as f32 * left.b.half_area() + r.count as f32 * r.b.half_area();
             if best.is_none_or(|b| cost < b.cost) {
                 best = Some(Choice {
                     cost,
@@ -136,7 +155,7 @@ pub(crate) fn best_in<const N: usize, T: Binned>(items: &[T]) -> Option<Choice> 
                     origin: lo,
                     scale,
                     top,
-                    sides: [(left.lo, left.hi), (r.lo, r.hi)],
+                    sides: [left.b, r.b],
                 });
             }
         }

@@ -78,8 +78,8 @@ pub struct BuildOptions {
     pub ploc_top_split: f32,
     /// SBVH: spatial splits may add at most this fraction of the triangle count as pieces
     /// of cut triangles (at most 4; 0 makes it a plain binned SAH build). The default,
-    /// 0.3, needed 2–13 % fewer node and triangle tests per diffuse ray than 0.1 on the
-    /// architectural scenes (sponza 13 %), and 1 at most 1 % fewer than 0.3.
+    /// 0.3, needs 3–7 % fewer node and triangle tests per diffuse ray than 0.1 on the
+    /// architectural scenes (sponza 7 %), and 1 at most 0.6 % fewer than 0.3.
     pub spatial_splits: f32,
     /// OBB: a node keeps the axis aligned frame unless an oriented one has at most this
     /// fraction of its surface area.

@@ -6,7 +6,7 @@
 //! the piece, while the leaf still tests the whole mesh triangle, so hits stay exact and
 //! the closest hit is found (the pieces cover the triangle, each inside its leaf's hull).
 
-use super::binned::{self, Binned, Choice};
+use super::binned::{self, Binned, Bounds, Choice};
 use super::fit::{Child, Fitter};
 use super::tree::BuildTree;
 use super::BuildOptions;
@@ -22,7 +22,8 @@ const PARALLEL_MIN: usize = 4096;
 const MAX_SAH_DEPTH: usize = 64;
 /// Spatial splits are tried where the best object split's two boxes overlap by more
 /// than this fraction of the root's surface area (Stich et al.'s α). Their 1e-5 built
-/// sponza 2.7× and dragon 2.0× slower than 1e-2, for the same tests per ray (±2.5 %).
+/// sponza 2.7× and dragon 2.0× slower than 1e-2, for the same tests per ray (±2.5 %;
+/// measured before reference unsplitting and the hull-area check).
 const MIN_OVERLAP: f32 = 1e-2;
 
 /// A reference: a piece of mesh triangle `prim` (the whole triangle until it is cut) and
@@ -56,33 +57,6 @@ impl Binned for Ref {
     }
     fn count(&self) -> u32 {
         1
-    }
-}
-
-/// A box as two SIMD vectors, growing.
-#[derive(Clone, Copy, Debug)]
-struct Bounds {
-    lo: Vec3A,
-    hi: Vec3A,
-}
-
-impl Bounds {
-    const EMPTY: Bounds = Bounds {
-        lo: Vec3A::INFINITY,
-        hi: Vec3A::NEG_INFINITY,
-    };
-
-    #[inline(always)]
-    fn grow(&mut self, lo: Vec3A, hi: Vec3A) {
-        self.lo = self.lo.min(lo);
-        self.hi = self.hi.max(hi);
-    }
-
-    /// Half the surface area (0 when empty), the unit of [`Choice::cost`].
-    #[inline(always)]
-    fn half_area(&self) -> f32 {
-        let e = (self.hi - self.lo).max(Vec3A::ZERO);
-        e.x * e.y + e.y * e.z + e.z * e.x
     }
 }
 
@@ -335,10 +309,10 @@ fn build_rec<F: Fitter>(ctx: &Ctx<F>, mut refs: Vec<Ref>, budget: usize, depth: 
         .then(|| binned::best_in::<BINS, _>(&refs))
         .flatten();
     let overlap = |o: &Choice| {
-        let [(a0, a1), (b0, b1)] = o.sides;
+        let [a, b] = o.sides;
         Bounds {
-            lo: a0.max(b0),
-            hi: a1.min(b1),
+            lo: a.lo.max(b.lo),
+            hi: a.hi.min(b.hi),
         }
         .half_area()
     };
