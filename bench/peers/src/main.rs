@@ -392,17 +392,26 @@ fn main() {
                 "oabvh ploc+aabb",
                 oab(Builder::Ploc, HullKind::Aabb, r, top),
             ),
-            // The fastest AABB build: PLOC searching two neighbours on each side, all the
-            // way to the root (the top split costs more than it saves in clustering here).
+            // The fastest PLOC build: two neighbours searched on each side, all the way to
+            // the root (the top split costs more than it saves in clustering here).
             (
                 "oabvh ploc+aabb r2 t0",
                 oab(Builder::Ploc, HullKind::Aabb, 2, 0.0),
             ),
+            // The fastest build of all: Morton order split at the highest differing bit.
+            (
+                "oabvh lbvh+aabb",
+                oab(Builder::Lbvh, HullKind::Aabb, r, top),
+            ),
+            ("oabvh lbvh+obb", oab(Builder::Lbvh, HullKind::Obb, r, top)),
             ("oabvh sah+aabb", oab(Builder::Sah, HullKind::Aabb, r, top)),
             ("oabvh sah+obb", oab(Builder::Sah, HullKind::Obb, r, top)),
             // Binned SAH with spatial splits (default budget): the high quality build.
             ("oabvh sbvh+obb", oab(Builder::Sbvh, HullKind::Obb, r, top)),
-            ("oabvh sbvh+aabb", oab(Builder::Sbvh, HullKind::Aabb, r, top)),
+            (
+                "oabvh sbvh+aabb",
+                oab(Builder::Sbvh, HullKind::Aabb, r, top),
+            ),
             ("embree low", emb(embree3::BuildQuality::LOW)),
             ("embree medium", emb(embree3::BuildQuality::MEDIUM)),
             ("embree high", emb(embree3::BuildQuality::HIGH)),

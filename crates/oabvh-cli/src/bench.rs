@@ -23,8 +23,8 @@ pub struct BenchArgs {
     /// Camera resolution of the ray sets (SPEC.md: 512)
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=4096))]
     res: u32,
-    /// Only this builder (default: ploc, sah, sbvh, and reference where the mesh is small
-    /// enough)
+    /// Only this builder (default: ploc, sah, sbvh, lbvh, and reference where the mesh is
+    /// small enough)
     #[arg(long)]
     builder: Option<Builder>,
     /// Only this hull (default: both)
@@ -164,12 +164,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         let name = path.display().to_string();
         let builders: Vec<Builder> = match a.builder {
             Some(b) => vec![b],
-            None => vec![
-                Builder::Ploc,
-                Builder::Sah,
-                Builder::Sbvh,
-                Builder::Reference,
-            ],
+            None => Builder::ALL.to_vec(),
         };
         let hulls: Vec<HullKind> = match a.hull {
             Some(h) => vec![h],

@@ -99,8 +99,8 @@ pub(crate) struct Common {
     /// Hull type: obb or aabb
     #[arg(long, default_value = "obb")]
     pub(crate) hull: HullKind,
-    /// Builder: ploc, reference (exact clustering, small meshes), sah or sbvh (SAH with
-    /// spatial splits)
+    /// Builder: ploc, reference (exact clustering, small meshes), sah, sbvh (SAH with
+    /// spatial splits) or lbvh (Morton order, fastest build)
     #[arg(long, default_value = "ploc")]
     pub(crate) builder: Builder,
     /// Worker threads (default: all cores)

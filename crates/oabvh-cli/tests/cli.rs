@@ -631,7 +631,11 @@ fn bench_json_has_the_spec_keys_and_true_counts() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let arr = v.as_array().unwrap();
-    assert_eq!(arr.len(), 8, "ploc, sah, sbvh, reference × obb, aabb");
+    assert_eq!(
+        arr.len(),
+        10,
+        "ploc, sah, sbvh, lbvh, reference × obb, aabb"
+    );
     for e in arr {
         for k in [
             "mesh",

@@ -210,12 +210,7 @@ pub fn panel(
             });
             ui.horizontal(|ui| {
                 ui.label("builder");
-                for b in [
-                    Builder::Ploc,
-                    Builder::Sah,
-                    Builder::Sbvh,
-                    Builder::Reference,
-                ] {
+                for b in Builder::ALL {
                     ui.selectable_value(&mut s.builder, b, b.name());
                 }
             });

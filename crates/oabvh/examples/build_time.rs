@@ -26,6 +26,8 @@ fn main() {
         (Builder::Sah, HullKind::Obb),
         (Builder::Sbvh, HullKind::Aabb),
         (Builder::Sbvh, HullKind::Obb),
+        (Builder::Lbvh, HullKind::Aabb),
+        (Builder::Lbvh, HullKind::Obb),
     ] {
         let mut times: Vec<f64> = (0..runs)
             .map(|_| {

@@ -13,7 +13,7 @@ use oabvh::{build, BuildOptions, Builder, HullKind, Mesh};
 use rayon::prelude::*;
 use std::time::Instant;
 
-const CONFIGS: [(Builder, HullKind); 8] = [
+const CONFIGS: [(Builder, HullKind); 10] = [
     (Builder::Ploc, HullKind::Obb),
     (Builder::Ploc, HullKind::Aabb),
     (Builder::Reference, HullKind::Obb),
@@ -22,6 +22,8 @@ const CONFIGS: [(Builder, HullKind); 8] = [
     (Builder::Sah, HullKind::Obb),
     (Builder::Sbvh, HullKind::Aabb),
     (Builder::Sbvh, HullKind::Obb),
+    (Builder::Lbvh, HullKind::Aabb),
+    (Builder::Lbvh, HullKind::Obb),
 ];
 
 fn main() {

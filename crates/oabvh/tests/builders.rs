@@ -35,6 +35,7 @@ fn single_triangle_mesh_builds_for_every_builder() {
         Builder::Reference,
         Builder::Sah,
         Builder::Sbvh,
+        Builder::Lbvh,
     ] {
         for h in [HullKind::Obb, HullKind::Aabb] {
             let bvh = build(&m, &BuildOptions::new(b, h)).unwrap();
@@ -57,6 +58,7 @@ fn identical_triangles_build_balanced_valid_trees() {
         Builder::Ploc,
         Builder::Sah,
         Builder::Sbvh,
+        Builder::Lbvh,
         Builder::Reference,
     ] {
         let bvh = build(&m, &BuildOptions::new(b, HullKind::Obb)).unwrap();
@@ -73,6 +75,7 @@ fn progress_is_reported_in_order_and_ends_at_one() {
         Builder::Ploc,
         Builder::Sah,
         Builder::Sbvh,
+        Builder::Lbvh,
         Builder::Reference,
     ] {
         let seen = Arc::new(Mutex::new(Vec::new()));

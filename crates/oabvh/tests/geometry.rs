@@ -179,6 +179,7 @@ fn builds_are_the_same_on_one_and_many_threads() {
             (Builder::Ploc, HullKind::Aabb),
             (Builder::Sah, HullKind::Obb),
             (Builder::Sbvh, HullKind::Obb),
+            (Builder::Lbvh, HullKind::Obb),
         ] {
             let opts = BuildOptions::new(b, h);
             let run = |threads: usize| {

@@ -14,13 +14,15 @@ fn rays_for(mesh: &Mesh) -> Vec<oabvh::Ray> {
     rays
 }
 
-const NO_REFERENCE: [(Builder, HullKind); 6] = [
+const NO_REFERENCE: [(Builder, HullKind); 8] = [
     (Builder::Ploc, HullKind::Obb),
     (Builder::Ploc, HullKind::Aabb),
     (Builder::Sah, HullKind::Aabb),
     (Builder::Sah, HullKind::Obb),
     (Builder::Sbvh, HullKind::Obb),
     (Builder::Sbvh, HullKind::Aabb),
+    (Builder::Lbvh, HullKind::Obb),
+    (Builder::Lbvh, HullKind::Aabb),
 ];
 
 #[test]

@@ -6,12 +6,14 @@ mod box_cluster;
 mod box_search;
 mod cluster;
 mod fit;
+mod lbvh;
 mod morton;
 mod options;
 mod ploc;
 mod reference;
 mod sah;
 mod sbvh;
+mod top_down;
 mod top_split;
 mod tree;
 
@@ -48,7 +50,8 @@ fn run<F: Fitter>(
         }
         Builder::Ploc => ploc::build(f, tris, opts).flatten(tris, None, wrap),
         Builder::Reference => reference::build(f, tris, opts).flatten(tris, None, wrap),
-        Builder::Sah => sah::build(f, tris, opts).flatten(tris, None, wrap),
+        Builder::Sah => sah::build(f, tris, opts, wrap),
+        Builder::Lbvh => lbvh::build(f, tris, opts, wrap),
     };
     opts.report(1.0);
     bvh

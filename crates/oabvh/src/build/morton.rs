@@ -35,6 +35,17 @@ pub(crate) fn code(p: Vec3, bounds: &Aabb) -> u64 {
 /// Up to 2²² points the code is cut to its top 42 bits (14 per axis, a 16384³ grid) and
 /// packed with the index into one u64, which sorts about twice as fast as pairs.
 pub(crate) fn sorted_order(points: &[Vec3]) -> Vec<u32> {
+    sorted::<false>(points).0
+}
+
+/// [`sorted_order`] and each sorted point's code cut to its top 42 bits (which the order
+/// sorts, whichever precision it used).
+pub(crate) fn sorted_with_codes(points: &[Vec3]) -> (Vec<u32>, Vec<u64>) {
+    sorted::<true>(points)
+}
+
+/// The sorted order, and with `CODES` the codes of [`sorted_with_codes`].
+fn sorted<const CODES: bool>(points: &[Vec3]) -> (Vec<u32>, Vec<u64>) {
     let bounds = Aabb::from_points(points);
     if points.len() <= 1 << 22 {
         let mut keys: Vec<u64> = crate::memory::huge_vec(points.len());
@@ -48,7 +59,12 @@ pub(crate) fn sorted_order(points: &[Vec3]) -> Vec<u32> {
         keys.par_iter()
             .map(|&k| (k & ((1 << 22) - 1)) as u32)
             .collect_into_vec(&mut order);
-        return order;
+        let codes = if CODES {
+            keys.par_iter().map(|&k| k >> 22).collect()
+        } else {
+            Vec::new()
+        };
+        return (order, codes);
     }
     let mut keyed: Vec<(u64, u32)> = points
         .par_iter()
@@ -56,7 +72,12 @@ pub(crate) fn sorted_order(points: &[Vec3]) -> Vec<u32> {
         .map(|(i, &p)| (code(p, &bounds), i as u32))
         .collect();
     keyed.par_sort_unstable();
-    keyed.into_iter().map(|(_, i)| i).collect()
+    let codes = if CODES {
+        keyed.par_iter().map(|&(c, _)| c >> 21).collect()
+    } else {
+        Vec::new()
+    };
+    (keyed.into_iter().map(|(_, i)| i).collect(), codes)
 }
 
 /// Bits of the first (most significant) digit: 2,048 buckets, whose counters stay in the
@@ -145,6 +166,12 @@ mod tests {
         assert!(order
             .windows(2)
             .all(|w| code(pts[w[0] as usize], &b) >> 21 <= code(pts[w[1] as usize], &b) >> 21));
+        let (same, codes) = sorted_with_codes(&pts);
+        assert_eq!(same, order);
+        assert!(order
+            .iter()
+            .zip(&codes)
+            .all(|(&i, &c)| c == code(pts[i as usize], &b) >> 21));
     }
 
     /// The bucket sort equals a comparison sort of the packed keys, ties (equal codes,

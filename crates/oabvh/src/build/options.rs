@@ -17,9 +17,21 @@ pub enum Builder {
     /// divided by a plane that cuts the triangles crossing it, which then sit in several
     /// leaves as pieces ([`BuildOptions::spatial_splits`]).
     Sbvh,
+    /// Linear BVH: Morton order split at the codes' highest differing bit, no cost
+    /// evaluated. The fastest build, the weakest hierarchy.
+    Lbvh,
 }
 
 impl Builder {
+    /// Every builder, in the order the tools list them (the default first).
+    pub const ALL: [Builder; 5] = [
+        Builder::Ploc,
+        Builder::Sah,
+        Builder::Sbvh,
+        Builder::Lbvh,
+        Builder::Reference,
+    ];
+
     /// The lower-case name used on the command line and in JSON.
     pub fn name(self) -> &'static str {
         match self {
@@ -27,6 +39,7 @@ impl Builder {
             Builder::Reference => "reference",
             Builder::Sah => "sah",
             Builder::Sbvh => "sbvh",
+            Builder::Lbvh => "lbvh",
         }
     }
 }
@@ -45,8 +58,9 @@ impl FromStr for Builder {
             "reference" => Ok(Builder::Reference),
             "sah" => Ok(Builder::Sah),
             "sbvh" => Ok(Builder::Sbvh),
+            "lbvh" => Ok(Builder::Lbvh),
             _ => Err(format!(
-                "unknown builder '{s}' (expected ploc, reference, sah or sbvh)"
+                "unknown builder '{s}' (expected ploc, reference, sah, sbvh or lbvh)"
             )),
         }
     }

@@ -298,10 +298,6 @@ fn cut_fits_better<F: Fitter>(
 /// Builds the subtree over `refs`, which may add at most `budget` references by cuts.
 fn build_rec<F: Fitter>(ctx: &Ctx<F>, mut refs: Vec<Ref>, budget: usize, depth: usize) -> Tree {
     if refs.len() == 1 {
-        let done = ctx.done.fetch_add(1, Ordering::Relaxed) + 1;
-        if done.is_multiple_of(65536) {
-            ctx.opts.report((done as f32 / ctx.n as f32).min(0.99));
-        }
         return Tree::Leaf(refs[0]);
     }
     let count = refs.len();
@@ -357,10 +353,21 @@ fn build_rec<F: Fitter>(ctx: &Ctx<F>, mut refs: Vec<Ref>, budget: usize, depth: 
         (rest as u64 * left.len() as u64 / (left.len() + right.len()) as u64) as usize;
     let right_budget = rest - left_budget;
     let (l, r) = if left.len() + right.len() > PARALLEL_MIN {
-        rayon::join(
+        // Progress is counted by the subtrees built on one thread (a shared counter per
+        // leaf would move its cache line between the cores for every leaf).
+        let sequential: usize = [left.len(), right.len()]
+            .into_iter()
+            .filter(|&l| l <= PARALLEL_MIN)
+            .sum();
+        let built = rayon::join(
             || build_rec(ctx, left, left_budget, depth + 1),
             || build_rec(ctx, right, right_budget, depth + 1),
-        )
+        );
+        if sequential > 0 {
+            let done = ctx.done.fetch_add(sequential, Ordering::Relaxed) + sequential;
+            ctx.opts.report((done as f32 / ctx.n as f32).min(0.99));
+        }
+        built
     } else {
         (
             build_rec(ctx, left, left_budget, depth + 1),

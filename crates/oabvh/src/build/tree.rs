@@ -18,7 +18,7 @@ pub(crate) struct BuildTree<H> {
     pub children_first: bool,
 }
 
-fn par_filled<T: Copy + Send + Sync>(len: usize, value: T) -> Vec<T> {
+pub(crate) fn par_filled<T: Copy + Send + Sync>(len: usize, value: T) -> Vec<T> {
     let mut v = crate::memory::huge_vec(len);
     (0..len)
         .into_par_iter()
@@ -90,35 +90,7 @@ impl<H: Hull> BuildTree<H> {
             tri_base: 0,
         };
         self.fill(self.root, root_node, root_hull, out, &sizes);
-        let (prim_ids, pieces) = match pieces {
-            // Pieces are kept where some triangle was cut.
-            Some((p, prims)) if p.len() > tris.len() => (
-                leaf_ids.par_iter().map(|&l| prims[l as usize]).collect(),
-                leaf_ids.par_iter().map(|&l| p[l as usize]).collect(),
-            ),
-            Some((_, prims)) => (
-                leaf_ids.par_iter().map(|&l| prims[l as usize]).collect(),
-                Vec::new(),
-            ),
-            None => (leaf_ids, Vec::new()),
-        };
-        let mut triangles = crate::memory::huge_vec(self.n);
-        prim_ids
-            .par_iter()
-            .map(|&p| prepared_triangle(tris[p as usize]))
-            .collect_into_vec(&mut triangles);
-        let bounds = triangles
-            .par_iter()
-            .fold(|| Aabb::EMPTY, |b, t| b.union(&Aabb::from_points(t)))
-            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
-        Bvh {
-            nodes,
-            hulls: wrap(hulls),
-            prim_ids,
-            triangles,
-            bounds,
-            pieces,
-        }
+        finish(nodes, hulls, leaf_ids, tris, pieces, wrap)
     }
 
     fn fill(&self, id: u32, node: &mut Node, hull: &mut H, out: Out<H>, sizes: &[u32]) {
@@ -197,5 +169,48 @@ impl<H: Hull> BuildTree<H> {
             out.hulls[s] = self.hulls[id as usize];
             out.nodes[s] = visit(id, base, tri_base, &mut stack);
         }
+    }
+}
+
+/// The hierarchy laid out in `nodes` and `hulls` with `leaf_ids` (leaf order) as a [`Bvh`]:
+/// the leaves' triangles prepared for the watertight test, and, where the build split
+/// triangles, `pieces` (see [`BuildTree::flatten`]).
+pub(crate) fn finish<H: Hull>(
+    nodes: Vec<Node>,
+    hulls: Vec<H>,
+    leaf_ids: Vec<u32>,
+    tris: &[[Vec3; 3]],
+    pieces: Option<(&[[Vec3; 3]], &[u32])>,
+    wrap: impl FnOnce(Vec<H>) -> Hulls,
+) -> Bvh {
+    let leaf_ids_len = leaf_ids.len();
+    let (prim_ids, pieces) = match pieces {
+        // Pieces are kept where some triangle was cut.
+        Some((p, prims)) if p.len() > tris.len() => (
+            leaf_ids.par_iter().map(|&l| prims[l as usize]).collect(),
+            leaf_ids.par_iter().map(|&l| p[l as usize]).collect(),
+        ),
+        Some((_, prims)) => (
+            leaf_ids.par_iter().map(|&l| prims[l as usize]).collect(),
+            Vec::new(),
+        ),
+        None => (leaf_ids, Vec::new()),
+    };
+    let mut triangles = crate::memory::huge_vec(leaf_ids_len);
+    prim_ids
+        .par_iter()
+        .map(|&p| prepared_triangle(tris[p as usize]))
+        .collect_into_vec(&mut triangles);
+    let bounds = triangles
+        .par_iter()
+        .fold(|| Aabb::EMPTY, |b, t| b.union(&Aabb::from_points(t)))
+        .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+    Bvh {
+        nodes,
+        hulls: wrap(hulls),
+        prim_ids,
+        triangles,
+        bounds,
+        pieces,
     }
 }

@@ -40,13 +40,15 @@ pub fn repo_mesh(name: &str) -> Mesh {
     Mesh::load(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
-pub const ALL_CONFIGS: [(Builder, HullKind); 8] = [
+pub const ALL_CONFIGS: [(Builder, HullKind); 10] = [
     (Builder::Ploc, HullKind::Obb),
     (Builder::Ploc, HullKind::Aabb),
     (Builder::Sah, HullKind::Aabb),
     (Builder::Sah, HullKind::Obb),
     (Builder::Sbvh, HullKind::Obb),
     (Builder::Sbvh, HullKind::Aabb),
+    (Builder::Lbvh, HullKind::Obb),
+    (Builder::Lbvh, HullKind::Aabb),
     (Builder::Reference, HullKind::Obb),
     (Builder::Reference, HullKind::Aabb),
 ];
