@@ -121,9 +121,10 @@ fn test_node<const ROTATE: bool, const AVX: bool>(
 /// `(p − (o ± pad))·(1/d)` — by 2ε|o ± pad| more in plane terms, well inside the padding —
 /// so the two may differ on which boxes a grazing ray enters, never on the hits. For axis
 /// aligned nodes the plane a ray enters by is known per ray from the direction's sign, so
-/// each axis takes one maximum and one minimum instead of three of each (2–4 % faster on
-/// sponza and dragon, the same hits). Only for rays whose `(|o|₁ + pad)/`[`TINY`] is
-/// finite (see [`FMA_REACH`]).
+/// each axis takes two minimum/maximum operations instead of four (the same hits;
+/// 1.006–1.021× the speed, medians of 21 passes alternated in one process on dragon,
+/// sponza and sibenik: fewer instructions, barely faster). Only for rays whose
+/// `(|o|₁ + pad)/`[`TINY`] is finite (see [`FMA_REACH`]).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn test_node_avx<const ROTATE: bool>(
