@@ -204,10 +204,12 @@ fn chart(rows: &[Row], path: &str) -> Result<(), String> {
     };
     let diffuse = RAY_SETS.iter().position(|s| *s == "diffuse").unwrap();
     let top = rows.iter().map(|r| r.mrays[diffuse]).fold(0.0, f64::max) * 1.15;
-    let root = BitMapBackend::new(path, (1200, 600)).into_drawing_area();
+    // The legend in a column of its own, right of the plot, so it never hides a bar.
+    let root = BitMapBackend::new(path, (1440, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let (plot, legend) = root.split_horizontally(1200);
     let n = tracers.len() as f64;
-    let mut c = ChartBuilder::on(&root)
+    let mut c = ChartBuilder::on(&plot)
         .caption(
             "diffuse rays, Mrays/s on one thread (higher is better)",
             ("sans-serif", 24),
@@ -249,18 +251,15 @@ fn chart(rows: &[Row], path: &str) -> Result<(), String> {
                 ))
             })
             .collect();
-        c.draw_series(bars)
-            .map_err(|e| e.to_string())?
-            .label(*t)
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], colour.filled()));
+        c.draw_series(bars).map_err(|e| e.to_string())?;
+        let y = 50 + 22 * k as i32;
+        legend
+            .draw(&Rectangle::new([(8, y), (22, y + 12)], colour.filled()))
+            .map_err(|e| e.to_string())?;
+        legend
+            .draw(&Text::new(t.to_string(), (30, y - 1), ("sans-serif", 15)))
+            .map_err(|e| e.to_string())?;
     }
-    c.configure_series_labels()
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| e.to_string())?;
     root.present().map_err(|e| e.to_string())
 }
 
