@@ -28,7 +28,12 @@ fn tmp(name: &str) -> PathBuf {
 
 #[test]
 fn build_json_has_the_spec_keys() {
-    for (hull, builder) in [("obb", "ploc"), ("aabb", "sah"), ("obb", "reference")] {
+    for (hull, builder) in [
+        ("obb", "ploc"),
+        ("aabb", "sah"),
+        ("obb", "reference"),
+        ("aabb", "lbvh"),
+    ] {
         let out = oabvh(&[
             "build",
             &teapot(),
