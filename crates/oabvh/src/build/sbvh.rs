@@ -8,16 +8,15 @@
 
 use super::binned::{self, Binned, Bounds, Choice};
 use super::fit::{Child, Fitter};
+use super::top_down::{join_counted, PARALLEL_MIN};
 use super::tree::BuildTree;
 use super::BuildOptions;
 use glam::{Vec3, Vec3A};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::AtomicUsize;
 
 /// Bins per axis, of the object split (as the `sah` builder, so that without cuts the two
 /// build the same tree) and of the spatial split.
 const BINS: usize = 32;
-/// Below this many references a subtree is built on the current thread.
-const PARALLEL_MIN: usize = 4096;
 /// Past this depth splits are medians of the references, which bounds the depth.
 const MAX_SAH_DEPTH: usize = 64;
 /// Spatial splits are tried where the best object split's two boxes overlap by more
@@ -353,21 +352,13 @@ fn build_rec<F: Fitter>(ctx: &Ctx<F>, mut refs: Vec<Ref>, budget: usize, depth: 
         (rest as u64 * left.len() as u64 / (left.len() + right.len()) as u64) as usize;
     let right_budget = rest - left_budget;
     let (l, r) = if left.len() + right.len() > PARALLEL_MIN {
-        // Progress is counted by the subtrees built on one thread (a shared counter per
-        // leaf would move its cache line between the cores for every leaf).
-        let sequential: usize = [left.len(), right.len()]
-            .into_iter()
-            .filter(|&l| l <= PARALLEL_MIN)
-            .sum();
-        let built = rayon::join(
+        let sizes = [left.len(), right.len()];
+        join_counted(
+            (&ctx.done, ctx.n, ctx.opts),
+            sizes,
             || build_rec(ctx, left, left_budget, depth + 1),
             || build_rec(ctx, right, right_budget, depth + 1),
-        );
-        if sequential > 0 {
-            let done = ctx.done.fetch_add(sequential, Ordering::Relaxed) + sequential;
-            ctx.opts.report((done as f32 / ctx.n as f32).min(0.99));
-        }
-        built
+        )
     } else {
         (
             build_rec(ctx, left, left_budget, depth + 1),

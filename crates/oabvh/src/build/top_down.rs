@@ -16,7 +16,29 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Below this many items a subtree is built on the current thread.
-const PARALLEL_MIN: usize = 4096;
+pub(crate) const PARALLEL_MIN: usize = 4096;
+
+/// `rayon::join(a, b)` for the halves of a node of more than [`PARALLEL_MIN`] items, of
+/// `sizes` items each, adding to the progress `(done, of, opts)` the halves small enough
+/// to be built on one thread. Counting per such subtree rather than per leaf: a counter
+/// shared by the threads and bumped at every leaf cost more than the rest of a leaf's
+/// work (its cache line moving between the cores).
+pub(crate) fn join_counted<RA: Send, RB: Send>(
+    (done, of, opts): (&AtomicUsize, usize, &BuildOptions),
+    sizes: [usize; 2],
+    a: impl FnOnce() -> RA + Send,
+    b: impl FnOnce() -> RB + Send,
+) -> (RA, RB) {
+    let sequential: usize = sizes.into_iter().filter(|&l| l <= PARALLEL_MIN).sum();
+    let built = rayon::join(a, b);
+    if sequential > 0 {
+        let so_far = done.fetch_add(sequential, Ordering::Relaxed) + sequential;
+        // Below 1 (spatial splits count pieces, which outnumber the triangles): the build
+        // reports 1 itself when it is done.
+        opts.report((so_far as f32 / of as f32).min(0.99));
+    }
+    built
+}
 
 /// How a top-down builder divides a node.
 pub(crate) trait Splitter: Sync {
@@ -99,22 +121,13 @@ fn build_rec<'t, F: Fitter, S: Splitter>(
     };
     let (l_items, r_items) = items.split_at_mut(mid);
     let ((lsh, lt), (rsh, rt)) = if l_items.len() + r_items.len() > PARALLEL_MIN {
-        // Progress is counted by the subtrees built on one thread: a shared counter per
-        // leaf cost more than the rest of a leaf's work (its cache line moving between
-        // the cores).
-        let sequential: usize = [l_items.len(), r_items.len()]
-            .into_iter()
-            .filter(|&l| l <= PARALLEL_MIN)
-            .sum();
-        let built = rayon::join(
+        let sizes = [l_items.len(), r_items.len()];
+        join_counted(
+            (&ctx.done, ctx.n, ctx.opts),
+            sizes,
             || build_rec(ctx, l_items, left, depth + 1),
             || build_rec(ctx, r_items, right, depth + 1),
-        );
-        if sequential > 0 {
-            let done = ctx.done.fetch_add(sequential, Ordering::Relaxed) + sequential;
-            ctx.opts.report(done as f32 / ctx.n as f32);
-        }
-        built
+        )
     } else {
         (
             build_rec(ctx, l_items, left, depth + 1),
