@@ -394,6 +394,40 @@ fn order_avx(
     }
 }
 
+/// Asks the cache for the child that the first `pushed` of `entries` (the pairs
+/// [`order_avx`] gives) put on top of the stack, the second nearest, which is visited
+/// next after the nearest's subtree: its node (and frame, for rotated hierarchies) or its
+/// first leaf block. Dragon's rays (60 MB of nodes and blocks, beyond this machine's
+/// caches) ran 1.03–1.05× as fast, the other meshes' (about 4.5 MB) 0.99–1.01× (medians
+/// of 21 passes, with and without, alternated in one process; axis aligned and rotated).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn prefetch_pushed(
+    w: &WideBvh,
+    entries: [std::arch::x86_64::__m256i; 2],
+    pushed: usize,
+    rotate: bool,
+) {
+    // SAFETY: two 32-byte vectors are eight [child, distance bits] pairs, and every bit
+    // pattern is a valid u32.
+    let all: [[u32; 2]; WIDTH] = unsafe { std::mem::transmute(entries) };
+    let c = all[pushed - 1][0];
+    // Addresses are only formed (wrapping), never dereferenced: a prefetch cannot fault.
+    if c & LEAF == 0 {
+        let node = w.nodes.as_ptr().wrapping_add(c as usize);
+        crate::memory::prefetch_bytes(node, std::mem::size_of::<WideNode>());
+        if rotate {
+            let frame = w.frames.as_ptr().wrapping_add(c as usize);
+            crate::memory::prefetch_bytes(frame, std::mem::size_of::<FrameColumns>());
+        }
+    } else if let Err((first, _)) = decode(c) {
+        crate::memory::prefetch_bytes(
+            w.blocks.as_ptr().wrapping_add(first as usize),
+            std::mem::size_of::<super::TriBlock>(),
+        );
+    }
+}
+
 /// Rays whose origin lies farther than this (|o − c|₁ plus the padding, c the
 /// hierarchy's origin) take the baseline test: `(o ± pad)/`[`TINY`] must stay finite for
 /// the fused one.
@@ -470,7 +504,9 @@ fn traverse<
             #[cfg(target_arch = "x86_64")]
             if AVX {
                 let (next, entries) = order_avx(n, &near, mask);
-                stack.push8(entries, mask.count_ones() as usize - 1)?;
+                let pushed = mask.count_ones() as usize - 1;
+                prefetch_pushed(w, entries, pushed, ROTATE);
+                stack.push8(entries, pushed)?;
                 cur = next;
                 continue;
             }
