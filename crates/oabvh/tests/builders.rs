@@ -30,13 +30,7 @@ fn empty_mesh_is_refused() {
 #[test]
 fn single_triangle_mesh_builds_for_every_builder() {
     let m = random_soup(1, 2, 1.0, 0.5);
-    for b in [
-        Builder::Ploc,
-        Builder::Reference,
-        Builder::Sah,
-        Builder::Sbvh,
-        Builder::Lbvh,
-    ] {
+    for b in Builder::ALL {
         for h in [HullKind::Obb, HullKind::Aabb] {
             let bvh = build(&m, &BuildOptions::new(b, h)).unwrap();
             bvh.validate(&m).unwrap();
@@ -54,13 +48,7 @@ fn identical_triangles_build_balanced_valid_trees() {
         oabvh::glam::Vec3::Y,
     ];
     let m = Mesh::new("same", t.to_vec(), vec![[0, 1, 2]; 3000]).unwrap();
-    for b in [
-        Builder::Ploc,
-        Builder::Sah,
-        Builder::Sbvh,
-        Builder::Lbvh,
-        Builder::Reference,
-    ] {
+    for b in Builder::ALL {
         let bvh = build(&m, &BuildOptions::new(b, HullKind::Obb)).unwrap();
         bvh.validate(&m).unwrap();
         let depth = bvh.stats().depth;
@@ -71,13 +59,7 @@ fn identical_triangles_build_balanced_valid_trees() {
 #[test]
 fn progress_is_reported_in_order_and_ends_at_one() {
     let m = corrugated_roof(RoofParams::default());
-    for b in [
-        Builder::Ploc,
-        Builder::Sah,
-        Builder::Sbvh,
-        Builder::Lbvh,
-        Builder::Reference,
-    ] {
+    for b in Builder::ALL {
         let seen = Arc::new(Mutex::new(Vec::new()));
         let s = seen.clone();
         let opts = BuildOptions {
