@@ -112,6 +112,21 @@ pub(crate) fn best_in<const N: usize, T: Binned>(items: &[T]) -> Option<Choice> 
     let ext = hi - lo;
     let scale = Vec3A::select(ext.cmpgt(Vec3A::ZERO), N as f32 / ext, Vec3A::ZERO);
     let top = Vec3A::splat((N - 1) as f32);
+    if items.len() <= SPARSE_MAX {
+        best_sparse(items, lo, ext, scale, top)
+    } else {
+        best_dense::<N, T>(items, lo, ext, scale, top)
+    }
+}
+
+/// [`best_in`] by clearing, filling and sweeping all `N` bins of each axis.
+fn best_dense<const N: usize, T: Binned>(
+    items: &[T],
+    lo: Vec3A,
+    ext: Vec3A,
+    scale: Vec3A,
+    top: Vec3A,
+) -> Option<Choice> {
     let mut bins = [[Bin::EMPTY; N]; 3];
     for c in items.iter() {
         let b = Bin {
@@ -163,6 +178,78 @@ pub(crate) fn best_in<const N: usize, T: Binned>(items: &[T]) -> Option<Choice> 
     best
 }
 
+/// Up to this many items, [`best_in`] sweeps only the bins they occupy.
+const SPARSE_MAX: usize = 16;
+
+/// [`best_in`]'s choice, found by sweeping only the occupied bins, in order: every
+/// boundary between two consecutive occupied bins splits the items alike and costs the
+/// same (the bins between are empty, and boxes grow by exact minima and maxima), and the
+/// dense sweep keeps the first of equal costs, the boundary just after the lower bin. So
+/// the same choice, bit for bit, without clearing and sweeping all the bins of a small
+/// node (most nodes are small).
+fn best_sparse<T: Binned>(
+    items: &[T],
+    lo: Vec3A,
+    ext: Vec3A,
+    scale: Vec3A,
+    top: Vec3A,
+) -> Option<Choice> {
+    let n = items.len();
+    let mut keyed = [(0u32, Bin::EMPTY); SPARSE_MAX];
+    let mut best: Option<Choice> = None;
+    for axis in 0..3 {
+        if ext[axis] <= 0.0 {
+            continue;
+        }
+        for (e, c) in keyed.iter_mut().zip(items) {
+            let b = Bounds {
+                lo: c.lo(),
+                hi: c.hi(),
+            };
+            let k = ((b.lo + b.hi - lo) * scale).min(top).as_uvec3();
+            *e = (
+                k[axis],
+                Bin {
+                    b,
+                    count: c.count(),
+                },
+            );
+        }
+        let keyed = &mut keyed[..n];
+        keyed.sort_unstable_by_key(|e| e.0);
+        // Everything from item i on, for the boundaries at the starts of bins.
+        let mut right = [Bin::EMPTY; SPARSE_MAX];
+        let mut acc = Bin::EMPTY;
+        for i in (0..n).rev() {
+            acc.add(&keyed[i].1);
+            right[i] = acc;
+        }
+        let mut left = Bin::EMPTY;
+        for i in 0..n {
+            if i > 0 && keyed[i].0 != keyed[i - 1].0 {
+                let r = &right[i];
+                if left.count > 0 && r.count > 0 {
+                    let cost =
+                        left.count as f32 * left.b.half_area() + r.count as f32 * r.b.half_area();
+                    if best.is_none_or(|b| cost < b.cost) {
+                        best = Some(Choice {
+                            cost,
+                            axis,
+                            boundary: keyed[i - 1].0 + 1,
+                            origin: lo,
+                            scale,
+                            top,
+                            sides: [left.b, r.b],
+                        });
+                    }
+                }
+            }
+            left.add(&keyed[i].1);
+        }
+    }
+    best
+}
+
 /// Puts the items `choice` sends first before the others; returns how many go first.
 pub(crate) fn partition<T: Binned>(items: &mut [T], choice: &Choice) -> usize {
     let mut i = 0;
@@ -173,4 +260,80 @@ pub(crate) fn partition<T: Binned>(items: &mut [T], choice: &Choice) -> usize {
         }
     }
     i
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    struct Item(Vec3A, Vec3A, u32);
+
+    impl Binned for Item {
+        fn lo(&self) -> Vec3A {
+            self.0
+        }
+        fn hi(&self) -> Vec3A {
+            self.1
+        }
+        fn count(&self) -> u32 {
+            self.2
+        }
+    }
+
+    /// The occupied-bin sweep makes the dense sweep's choice, bit for bit: on random
+    /// boxes, on boxes whose centres often share a bin or coincide (ties), on flat axes.
+    #[test]
+    fn sparse_sweep_equals_dense_sweep() {
+        let mut rng = Rng::new(11);
+        let mut compared = 0;
+        for round in 0..3000 {
+            let n = 2 + round % (SPARSE_MAX - 1);
+            let grid = [4.0, 64.0, 1e6][round % 3];
+            let items: Vec<Item> = (0..n)
+                .map(|_| {
+                    let mut p = || (rng.f32() * grid).floor() / grid;
+                    let c = Vec3A::new(p(), if round % 5 == 0 { 0.5 } else { p() }, p());
+                    let h = Vec3A::new(rng.f32(), rng.f32(), rng.f32()) * 0.1;
+                    Item(c - h, c + h, 1 + (round % 3) as u32)
+                })
+                .collect();
+            let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+            for c in &items {
+                lo = lo.min(c.0 + c.1);
+                hi = hi.max(c.0 + c.1);
+            }
+            let ext = hi - lo;
+            let check = |n_bins: f32, dense: Option<Choice>| {
+                let scale = Vec3A::select(ext.cmpgt(Vec3A::ZERO), n_bins / ext, Vec3A::ZERO);
+                let top = Vec3A::splat(n_bins - 1.0);
+                let sparse = best_sparse(&items, lo, ext, scale, top);
+                let key = |c: &Choice| {
+                    (
+                        c.cost.to_bits(),
+                        c.axis,
+                        c.boundary,
+                        c.sides.map(|b| (b.lo.to_array(), b.hi.to_array())),
+                    )
+                };
+                assert_eq!(
+                    dense.as_ref().map(key),
+                    sparse.as_ref().map(key),
+                    "round {round}"
+                );
+                dense.is_some()
+            };
+            let scale = |n: f32| Vec3A::select(ext.cmpgt(Vec3A::ZERO), n / ext, Vec3A::ZERO);
+            let top = |n: f32| Vec3A::splat(n - 1.0);
+            compared += check(
+                32.0,
+                best_dense::<32, _>(&items, lo, ext, scale(32.0), top(32.0)),
+            ) as u32;
+            compared += check(
+                4.0,
+                best_dense::<4, _>(&items, lo, ext, scale(4.0), top(4.0)),
+            ) as u32;
+        }
+        assert!(compared > 4000, "only {compared} splits compared");
+    }
 }
