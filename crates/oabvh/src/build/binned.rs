@@ -70,10 +70,7 @@ pub(crate) struct Choice {
     pub cost: f32,
     axis: usize,
     boundary: u32,
-    /// Twice the lowest centre, the bins' scale and the last bin (of `lo + hi`).
-    origin: Vec3A,
-    scale: Vec3A,
-    top: Vec3A,
+    grid: Grid,
     /// The boxes (lo, hi) of the items going first and of the others.
     pub sides: [Bounds; 2],
 }
@@ -82,10 +79,44 @@ impl Choice {
     /// Whether an item goes first.
     #[inline(always)]
     fn first<T: Binned>(&self, t: &T) -> bool {
-        let k = ((t.lo() + t.hi() - self.origin) * self.scale)
+        self.grid.bin(t.lo(), t.hi())[self.axis] < self.boundary
+    }
+}
+
+/// Where items fall among `N` bins per axis over their centres' range (of `lo + hi`,
+/// twice the centre, which is exact).
+#[derive(Clone, Copy, Debug)]
+struct Grid {
+    /// The lowest `lo + hi`, its range, the bins per unit and the last bin.
+    origin: Vec3A,
+    ext: Vec3A,
+    scale: Vec3A,
+    top: Vec3A,
+}
+
+impl Grid {
+    fn new<const N: usize, T: Binned>(items: &[T]) -> Self {
+        let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        for c in items.iter() {
+            let c2 = c.lo() + c.hi();
+            lo = lo.min(c2);
+            hi = hi.max(c2);
+        }
+        let ext = hi - lo;
+        Grid {
+            origin: lo,
+            ext,
+            scale: Vec3A::select(ext.cmpgt(Vec3A::ZERO), N as f32 / ext, Vec3A::ZERO),
+            top: Vec3A::splat((N - 1) as f32),
+        }
+    }
+
+    /// A box's bin on all three axes at once (truncated towards zero).
+    #[inline(always)]
+    fn bin(&self, lo: Vec3A, hi: Vec3A) -> glam::UVec3 {
+        ((lo + hi - self.origin) * self.scale)
             .min(self.top)
-            .as_uvec3();
-        k[self.axis] < self.boundary
+            .as_uvec3()
     }
 }
 
@@ -103,30 +134,16 @@ pub(crate) fn best<T: Binned>(items: &[T]) -> Option<Choice> {
 
 /// [`best`] with `N` bins per axis.
 pub(crate) fn best_in<const N: usize, T: Binned>(items: &[T]) -> Option<Choice> {
-    let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
-    for c in items.iter() {
-        let c2 = c.lo() + c.hi();
-        lo = lo.min(c2);
-        hi = hi.max(c2);
-    }
-    let ext = hi - lo;
-    let scale = Vec3A::select(ext.cmpgt(Vec3A::ZERO), N as f32 / ext, Vec3A::ZERO);
-    let top = Vec3A::splat((N - 1) as f32);
+    let grid = Grid::new::<N, T>(items);
     if items.len() <= SPARSE_MAX {
-        best_sparse(items, lo, ext, scale, top)
+        best_sparse(items, grid)
     } else {
-        best_dense::<N, T>(items, lo, ext, scale, top)
+        best_dense::<N, T>(items, grid)
     }
 }
 
 /// [`best_in`] by clearing, filling and sweeping all `N` bins of each axis.
-fn best_dense<const N: usize, T: Binned>(
-    items: &[T],
-    lo: Vec3A,
-    ext: Vec3A,
-    scale: Vec3A,
-    top: Vec3A,
-) -> Option<Choice> {
+fn best_dense<const N: usize, T: Binned>(items: &[T], grid: Grid) -> Option<Choice> {
     let mut bins = [[Bin::EMPTY; N]; 3];
     for c in items.iter() {
         let b = Bin {
@@ -136,15 +153,14 @@ fn best_dense<const N: usize, T: Binned>(
             },
             count: c.count(),
         };
-        // Bin coordinates on all three axes at once (truncated towards zero).
-        let k = ((b.b.lo + b.b.hi - lo) * scale).min(top).as_uvec3();
+        let k = grid.bin(b.b.lo, b.b.hi);
         for axis in 0..3 {
             bins[axis][k[axis] as usize].add(&b);
         }
     }
     let mut best: Option<Choice> = None;
     for (axis, bins) in bins.iter().enumerate() {
-        if ext[axis] <= 0.0 {
+        if grid.ext[axis] <= 0.0 {
             continue;
         }
         // Everything from bin k on.
@@ -167,9 +183,7 @@ fn best_dense<const N: usize, T: Binned>(
                     cost,
                     axis,
                     boundary: k as u32,
-                    origin: lo,
-                    scale,
-                    top,
+                    grid,
                     sides: [left.b, r.b],
                 });
             }
@@ -187,33 +201,31 @@ const SPARSE_MAX: usize = 16;
 /// dense sweep keeps the first of equal costs, the boundary just after the lower bin. So
 /// the same choice, bit for bit, without clearing and sweeping all the bins of a small
 /// node (most nodes are small).
-fn best_sparse<T: Binned>(
-    items: &[T],
-    lo: Vec3A,
-    ext: Vec3A,
-    scale: Vec3A,
-    top: Vec3A,
-) -> Option<Choice> {
+fn best_sparse<T: Binned>(items: &[T], grid: Grid) -> Option<Choice> {
     let n = items.len();
+    // Each item's bins (all three axes) and its bin entry, computed once.
+    let mut all = [(glam::UVec3::ZERO, Bin::EMPTY); SPARSE_MAX];
+    for (e, c) in all.iter_mut().zip(items) {
+        let b = Bounds {
+            lo: c.lo(),
+            hi: c.hi(),
+        };
+        *e = (
+            grid.bin(b.lo, b.hi),
+            Bin {
+                b,
+                count: c.count(),
+            },
+        );
+    }
     let mut keyed = [(0u32, Bin::EMPTY); SPARSE_MAX];
     let mut best: Option<Choice> = None;
     for axis in 0..3 {
-        if ext[axis] <= 0.0 {
+        if grid.ext[axis] <= 0.0 {
             continue;
         }
-        for (e, c) in keyed.iter_mut().zip(items) {
-            let b = Bounds {
-                lo: c.lo(),
-                hi: c.hi(),
-            };
-            let k = ((b.lo + b.hi - lo) * scale).min(top).as_uvec3();
-            *e = (
-                k[axis],
-                Bin {
-                    b,
-                    count: c.count(),
-                },
-            );
+        for (e, (k, bin)) in keyed.iter_mut().zip(&all[..n]) {
+            *e = (k[axis], *bin);
         }
         let keyed = &mut keyed[..n];
         keyed.sort_unstable_by_key(|e| e.0);
@@ -236,9 +248,7 @@ fn best_sparse<T: Binned>(
                             cost,
                             axis,
                             boundary: keyed[i - 1].0 + 1,
-                            origin: lo,
-                            scale,
-                            top,
+                            grid,
                             sides: [left.b, r.b],
                         });
                     }
@@ -289,50 +299,36 @@ mod tests {
         let mut compared = 0;
         for round in 0..3000 {
             let n = 2 + round % (SPARSE_MAX - 1);
-            let grid = [4.0, 64.0, 1e6][round % 3];
+            let spacing = [4.0, 64.0, 1e6][round % 3];
             let items: Vec<Item> = (0..n)
                 .map(|_| {
-                    let mut p = || (rng.f32() * grid).floor() / grid;
+                    let mut p = || (rng.f32() * spacing).floor() / spacing;
                     let c = Vec3A::new(p(), if round % 5 == 0 { 0.5 } else { p() }, p());
                     let h = Vec3A::new(rng.f32(), rng.f32(), rng.f32()) * 0.1;
                     Item(c - h, c + h, 1 + (round % 3) as u32)
                 })
                 .collect();
-            let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
-            for c in &items {
-                lo = lo.min(c.0 + c.1);
-                hi = hi.max(c.0 + c.1);
-            }
-            let ext = hi - lo;
-            let check = |n_bins: f32, dense: Option<Choice>| {
-                let scale = Vec3A::select(ext.cmpgt(Vec3A::ZERO), n_bins / ext, Vec3A::ZERO);
-                let top = Vec3A::splat(n_bins - 1.0);
-                let sparse = best_sparse(&items, lo, ext, scale, top);
-                let key = |c: &Choice| {
-                    (
-                        c.cost.to_bits(),
-                        c.axis,
-                        c.boundary,
-                        c.sides.map(|b| (b.lo.to_array(), b.hi.to_array())),
-                    )
-                };
+            let key = |c: &Choice| {
+                (
+                    c.cost.to_bits(),
+                    c.axis,
+                    c.boundary,
+                    c.sides.map(|b| (b.lo.to_array(), b.hi.to_array())),
+                )
+            };
+            let (g32, g4) = (Grid::new::<32, _>(&items), Grid::new::<4, _>(&items));
+            for (dense, grid) in [
+                (best_dense::<32, _>(&items, g32), g32),
+                (best_dense::<4, _>(&items, g4), g4),
+            ] {
+                let sparse = best_sparse(&items, grid);
                 assert_eq!(
                     dense.as_ref().map(key),
                     sparse.as_ref().map(key),
                     "round {round}"
                 );
-                dense.is_some()
-            };
-            let scale = |n: f32| Vec3A::select(ext.cmpgt(Vec3A::ZERO), n / ext, Vec3A::ZERO);
-            let top = |n: f32| Vec3A::splat(n - 1.0);
-            compared += check(
-                32.0,
-                best_dense::<32, _>(&items, lo, ext, scale(32.0), top(32.0)),
-            ) as u32;
-            compared += check(
-                4.0,
-                best_dense::<4, _>(&items, lo, ext, scale(4.0), top(4.0)),
-            ) as u32;
+                compared += dense.is_some() as u32;
+            }
         }
         assert!(compared > 4000, "only {compared} splits compared");
     }
