@@ -71,16 +71,23 @@ impl TriBlock {
         let v = ax.mul(cy).sub(ay.mul(cx));
         let w = bx.mul(ay).sub(by.mul(ax));
         let zero = F4::splat(0.0);
-        // NaN lanes (empty) compare false everywhere: never on an edge, never in range.
-        let on_edge = u.eq_mask(zero) | v.eq_mask(zero) | w.eq_mask(zero);
-        let neg = u.lt_mask(zero) | v.lt_mask(zero) | w.lt_mask(zero);
-        let pos = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
+        // The masks stay in vector registers and only the final two are moved out (eleven
+        // moves before): NaN lanes (empty) compare false everywhere, so they are never on
+        // an edge and never in range. Off the edges no edge function is ±0, so its sign
+        // bit is its sign: the signs are mixed — the scalar test's "some < 0 and some
+        // > 0" — where the sign bits' or is set and their and is not.
+        let on_edge = u.eq(zero).or(v.eq(zero)).or(w.eq(zero));
+        let mixed = u.or(v).or(w).and_not(u.and(v).and(w));
         let det = u.add(v).add(w);
         let t = u.mul(az).add(v.mul(bz)).add(w.mul(cz)).div(det);
-        let in_range = F4::splat(r.ray.tmin).lt_mask(t) & t.lt_mask(F4::splat(tmax));
-        let mut hit = !on_edge & !(neg & pos) & !det.eq_mask(zero) & in_range;
+        let in_range = F4::splat(r.ray.tmin).lt(t).and(t.lt(F4::splat(tmax)));
+        let mut hit = in_range
+            .and_not(det.eq(zero))
+            .and_not(on_edge)
+            .and_not(mixed)
+            .sign_bits();
         let mut ts = t.to_array();
-        let mut edge = on_edge;
+        let mut edge = on_edge.sign_bits();
         while edge != 0 {
             let lane = edge.trailing_zeros() as usize;
             edge &= edge - 1;

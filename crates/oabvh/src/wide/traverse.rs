@@ -52,11 +52,12 @@ struct Local {
     /// Slab padding.
     pad: f32,
     tmin: f32,
-    /// For the fused slab test of axis aligned nodes: per axis, the plane row a ray enters
-    /// a box by (the lower where the direction is positive, the upper where negative) and
-    /// the one it leaves by, and their terms `(o + pad)·inv` (lower plane) or
-    /// `(o − pad)·inv` (upper), so the test needs no min and max of the two distances.
-    rows: [[usize; 2]; 3],
+    /// For the fused slab test of axis aligned nodes: per axis, the byte offsets into a
+    /// node's planes of the row a ray enters a box by (the lower where the direction is
+    /// positive, the upper where negative) and of the one it leaves by, and their terms
+    /// `(o + pad)·inv` (lower plane) or `(o − pad)·inv` (upper), so the test needs no min
+    /// and max of the two distances.
+    row_bytes: [[usize; 2]; 3],
     c_entry: Vec3A,
     c_exit: Vec3A,
 }
@@ -159,28 +160,49 @@ fn test_node_avx<const ROTATE: bool>(
     };
     let mut dist = [0f32; WIDTH];
     // SAFETY: as above; each plane row is eight contiguous f32 (two groups of four) at a
-    // 32-byte boundary of the 64-byte aligned node, and the store writes the eight floats
-    // of `dist`.
+    // 32-byte boundary of the 64-byte aligned node (the byte offsets are rows 0–5 times a
+    // row's 32 bytes, inside `planes`), and the store writes the eight floats of `dist`.
     let mask = unsafe {
-        let mut near = _mm256_set1_ps(l.tmin);
-        let mut far = _mm256_set1_ps(tmax);
-        for a in 0..3 {
-            let inv_a = _mm256_set1_ps(inv[a]);
-            let [r0, r1] = if ROTATE { [a, a + 3] } else { l.rows[a] };
-            let p0 = _mm256_load_ps(n.planes[r0].as_ptr().cast::<f32>());
-            let p1 = _mm256_load_ps(n.planes[r1].as_ptr().cast::<f32>());
-            let t0 = _mm256_fmsub_ps(p0, inv_a, _mm256_set1_ps(c0[a]));
-            let t1 = _mm256_fmsub_ps(p1, inv_a, _mm256_set1_ps(c1[a]));
-            if ROTATE {
+        let near = _mm256_set1_ps(l.tmin);
+        let far = _mm256_set1_ps(tmax);
+        let (near, far) = if ROTATE {
+            let (mut near, mut far) = (near, far);
+            for a in 0..3 {
+                let inv_a = _mm256_set1_ps(inv[a]);
+                let p0 = _mm256_load_ps(n.planes[a].as_ptr().cast::<f32>());
+                let p1 = _mm256_load_ps(n.planes[a + 3].as_ptr().cast::<f32>());
+                let t0 = _mm256_fmsub_ps(p0, inv_a, _mm256_set1_ps(c0[a]));
+                let t1 = _mm256_fmsub_ps(p1, inv_a, _mm256_set1_ps(c1[a]));
                 near = _mm256_max_ps(near, _mm256_min_ps(t0, t1));
                 far = _mm256_min_ps(far, _mm256_max_ps(t0, t1));
-            } else {
-                // The entry plane first: t0 ≤ t1 (the padding, 2·pad·|1/d| between them,
-                // exceeds their rounding), so no min and max.
-                near = _mm256_max_ps(near, t0);
-                far = _mm256_min_ps(far, t1);
             }
-        }
+            (near, far)
+        } else {
+            // Each axis's entry and exit plane rows, read at the ray's byte offsets into
+            // the node, written out per axis: as a loop over index rows, the compiler
+            // kept the row numbers and rescaled them at every visit, and once the loop
+            // body grew it stopped unrolling it.
+            let base = n.planes.as_ptr().cast::<u8>();
+            let slab = |a: usize| {
+                let [entry, exit] = l.row_bytes[a];
+                let inv_a = _mm256_set1_ps(inv[a]);
+                let p0 = _mm256_load_ps(base.add(entry).cast::<f32>());
+                let p1 = _mm256_load_ps(base.add(exit).cast::<f32>());
+                (
+                    _mm256_fmsub_ps(p0, inv_a, _mm256_set1_ps(c0[a])),
+                    _mm256_fmsub_ps(p1, inv_a, _mm256_set1_ps(c1[a])),
+                )
+            };
+            let (x0, x1) = slab(0);
+            let (y0, y1) = slab(1);
+            let (z0, z1) = slab(2);
+            // The entry plane's distance is the smaller (the padding, 2·pad·|1/d| between
+            // the two, exceeds their rounding), so no min and max.
+            (
+                _mm256_max_ps(_mm256_max_ps(_mm256_max_ps(near, x0), y0), z0),
+                _mm256_min_ps(_mm256_min_ps(_mm256_min_ps(far, x1), y1), z1),
+            )
+        };
         _mm256_storeu_ps(dist.as_mut_ptr(), near);
         _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32
     };
@@ -464,7 +486,10 @@ fn traverse<
         d_splat: [d.x, d.y, d.z].map(Vec3A::splat),
         pad: r.pad,
         tmin: ray.tmin,
-        rows: [0, 1, 2].map(|a| if inv[a] > 0.0 { [a, a + 3] } else { [a + 3, a] }),
+        row_bytes: [0, 1, 2].map(|a| {
+            let rows = if inv[a] > 0.0 { [a, a + 3] } else { [a + 3, a] };
+            rows.map(|r| r * std::mem::size_of::<[[f32; 4]; GROUPS]>())
+        }),
         c_entry: Vec3A::select(inv.cmpgt(Vec3A::ZERO), c_lo, c_hi),
         c_exit: Vec3A::select(inv.cmpgt(Vec3A::ZERO), c_hi, c_lo),
     };
