@@ -318,6 +318,45 @@ fn avx_and_baseline_traversals_agree() {
     }
 }
 
+/// A ray that hits none of the root's child boxes ends after that one node test: no
+/// triangle is tested, nothing is hit, and the count is the root's children — on both
+/// paths, axis aligned and rotated, closest and any hit; a ray next to it that enters the
+/// mesh still finds brute force's hit.
+#[test]
+fn a_ray_missing_the_root_ends_there() {
+    let mesh = repo_mesh("teapot.obj");
+    let b = mesh.bounds();
+    let above = b.max + (b.max - b.min);
+    let away = oabvh::Ray::new(above, b.max - b.min);
+    let into = oabvh::Ray::new(above, b.center() - above);
+    let truth = brute_hits(&mesh, &[away, into]);
+    assert_eq!(truth[0], None);
+    assert!(truth[1].is_some(), "the second ray should hit the teapot");
+    for rotation_cost in [0.0, 1e6] {
+        let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
+        let opts = WideOptions {
+            rotation_cost,
+            ..Default::default()
+        };
+        let w = WideBvh::new(&bvh, &opts).unwrap();
+        assert_eq!(w.rotated(), rotation_cost == 0.0);
+        for avx in [true, false] {
+            oabvh::wide::set_avx(avx);
+            let mut c = Counters::default();
+            assert_eq!(w.intersect_with(&away, &mut c), None);
+            assert!(!w.occluded(&away));
+            assert_eq!(c.rays, 1);
+            assert_eq!(c.node_tests, w.nodes[0].len as u64, "avx {avx}");
+            assert_eq!(c.tri_tests, 0);
+            let mut c = Counters::default();
+            assert_eq!(w.intersect_with(&into, &mut c), truth[1], "avx {avx}");
+            assert!(w.occluded(&into));
+            assert!(c.node_tests > w.nodes[0].len as u64 && c.tri_tests > 0);
+        }
+        oabvh::wide::set_avx(true);
+    }
+}
+
 /// Rays from very far away (beyond the reach of the fused slab test, whose products would
 /// overflow, so they take the baseline test) still find exactly the brute-force hits, in
 /// both hulls; so do rays just inside that reach; and so do axis-parallel rays over a

@@ -9,6 +9,7 @@ mod triangle;
 
 pub use aabb::Aabb;
 pub use obb::Obb;
+pub(crate) use ray::slab_pad;
 pub use ray::{Hit, PreparedRay, Ray};
 pub use triangle::{intersect_triangle, is_degenerate};
 

@@ -118,15 +118,25 @@ impl PreparedRay {
     /// Widening every slab by 32ε·(|o − c|₁ + 3|h|₁), c and h the centre and half extent
     /// of the scene's bounding box, bounds both for every point of the scene.
     #[inline]
-    pub fn padded_for(mut self, scene: &super::Aabb) -> Self {
-        let c = scene.center();
-        let h = scene.extent() * 0.5;
-        let pad = 32.0
-            * super::EPS
-            * ((self.ray.origin - c).abs().element_sum() + 3.0 * h.abs().element_sum());
+    pub fn padded_for(self, scene: &super::Aabb) -> Self {
+        let pad = slab_pad(self.ray.origin, scene);
+        self.with_pad(pad)
+    }
+
+    /// Pads every hull test by `pad` ([`PreparedRay::padded_for`]'s, computed apart).
+    #[inline]
+    pub(crate) fn with_pad(mut self, pad: f32) -> Self {
         self.pad = pad;
         self.origin_lo = self.ray.origin + Vec3::splat(pad);
         self.origin_hi = self.ray.origin - Vec3::splat(pad);
         self
     }
+}
+
+/// [`PreparedRay::padded_for`]'s padding of a ray from `origin`.
+#[inline]
+pub(crate) fn slab_pad(origin: Vec3, scene: &super::Aabb) -> f32 {
+    let c = scene.center();
+    let h = scene.extent() * 0.5;
+    32.0 * super::EPS * ((origin - c).abs().element_sum() + 3.0 * h.abs().element_sum())
 }
