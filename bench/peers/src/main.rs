@@ -4,7 +4,8 @@
 //! `bench/peers`; see its README for the packages it needs). For each mesh: the SPEC.md
 //! ray sets (`primary`, `inside`, `diffuse`) at N×N; every tracer builds B times (all
 //! threads, timed, the median reported; default 3) and traces every
-//! ray closest-hit on one thread (timed, best of passes filling a quarter second); every
+//! ray closest-hit on one thread (timed: the fastest pass of five rounds, each round timing
+//! every tracer in turn, so the machine's drift reaches them alike); every
 //! tracer's hits are checked against oabvh's, which equal brute force exactly. One
 //! Markdown table on stdout, and a bar chart of the `diffuse` rates as PNG.
 
@@ -130,13 +131,21 @@ fn obvhs_tris(mesh: &Mesh) -> Vec<obvhs::triangle::Triangle> {
         .collect()
 }
 
-/// Rays per second (millions) of the best of repeated single-thread passes: as many as
-/// fill a quarter second, or exactly `passes` (for profilers, which then see the same
+/// Timing rounds: each round times every tracer on every ray set in turn, so that a
+/// drift of this machine's speed while a mesh is measured reaches all tracers alike
+/// instead of the few timed during it; the fastest pass of all rounds is reported.
+const ROUNDS: usize = 5;
+
+/// Within a round, a tracer's passes over one ray set fill this long (at least one).
+const ROUND_FILL: Duration = Duration::from_millis(50);
+
+/// Seconds of the fastest of single-thread passes over `rays`: as many as fill
+/// [`ROUND_FILL`], or exactly one where `once` (for profilers, which then see the same
 /// work for every tracer).
-fn rate(t: &dyn Tracer, rays: &[Ray], passes: Option<usize>) -> f64 {
+fn fastest_pass(t: &dyn Tracer, rays: &[Ray], once: bool) -> f64 {
     let start = Instant::now();
     let mut best = f64::INFINITY;
-    for pass in 1.. {
+    loop {
         let s = Instant::now();
         let mut hits = 0u32;
         for r in rays {
@@ -144,15 +153,10 @@ fn rate(t: &dyn Tracer, rays: &[Ray], passes: Option<usize>) -> f64 {
         }
         std::hint::black_box(hits);
         best = best.min(s.elapsed().as_secs_f64());
-        let done = match passes {
-            Some(p) => pass >= p,
-            None => start.elapsed() > Duration::from_millis(250),
-        };
-        if done {
-            break;
+        if once || start.elapsed() > ROUND_FILL {
+            return best;
         }
     }
-    rays.len() as f64 / best / 1e6
 }
 
 /// Share of rays where a tracer agrees with oabvh: same triangle, or (ties at shared
@@ -427,6 +431,8 @@ fn main() {
                 obv(true, obvhs::BvhBuildParams::medium_build()),
             ),
         ];
+        // Every tracer is built and checked first, then timed in rounds (see ROUNDS).
+        let mut built = Vec::new();
         for (label, make) in tracers {
             if only.as_ref().is_some_and(|o| !label.contains(o.as_str())) {
                 continue;
@@ -444,14 +450,24 @@ fn main() {
             times.sort_by(f64::total_cmp);
             let build_ms = times[times.len() / 2];
             let tracer = tracer.expect("at least one build");
-            let mrays: Vec<f64> = sets
-                .iter()
-                .map(|s| rate(tracer.as_ref(), s, passes))
-                .collect();
             let agree = agreement(tracer.as_ref(), &truth, &all);
-            if agree < 0.999 {
-                failed = true;
+            failed |= agree < 0.999;
+            built.push((label, build_ms, tracer, agree));
+        }
+        let mut fastest = vec![[f64::INFINITY; RAY_SETS.len()]; built.len()];
+        for _ in 0..passes.unwrap_or(ROUNDS) {
+            for ((_, _, tracer, _), best) in built.iter().zip(&mut fastest) {
+                for (b, s) in best.iter_mut().zip(&sets) {
+                    *b = b.min(fastest_pass(tracer.as_ref(), s, passes.is_some()));
+                }
             }
+        }
+        for ((label, build_ms, _, agree), best) in built.iter().zip(&fastest) {
+            let mrays: Vec<f64> = best
+                .iter()
+                .zip(&sets)
+                .map(|(t, s)| s.len() as f64 / t / 1e6)
+                .collect();
             println!(
                 "| {name} | {label} | {build_ms:.1} | {:.2} | {:.2} | {:.2} | {:.3} % |",
                 mrays[0],
