@@ -539,8 +539,6 @@ fn traverse<
         c_entry: Vec3A::select(inv.cmpgt(Vec3A::ZERO), c_lo, c_hi),
         c_exit: Vec3A::select(inv.cmpgt(Vec3A::ZERO), c_hi, c_lo),
     };
-    // The root is tested before anything else is prepared: most primary rays and some
-    // diffuse ones miss all of its children.
     // The root is tested before the rest of the ray is prepared (the triangle test's
     // constants, the stack, the best hit): of the standard rays of sponza, curtains,
     // sibenik and the bunny, 56–63 % of the primary ones and up to 30 % of the diffuse
