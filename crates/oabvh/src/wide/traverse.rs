@@ -478,6 +478,8 @@ fn descend<S: WideStack, const ROTATE: bool, const AVX: bool>(
         stack.push8(entries, pushed)?;
         return Some(next);
     }
+    // Only the AVX2 path prefetches (from `w`).
+    #[cfg(not(target_arch = "x86_64"))]
     let _ = w;
     let mut order = [(0i32, 0f32, 0u32); WIDTH];
     let mut k = 0;
@@ -624,9 +626,10 @@ pub fn set_avx(allowed: bool) {
 
 /// The traversal compiled for AVX2, FMA and POPCNT (the node test on eight lanes at once;
 /// POPCNT counts the hit children in one instruction instead of six). The
-/// ray is prepared here rather than by the caller, so that its constants stay in this
-/// function's registers and stack instead of being built and copied through two calls
-/// (55–75 fewer instructions per ray in callgrind). `None` for a ray too far from the scene
+/// ray is prepared within this function (by the inlined [`traverse`], after the root's
+/// test) rather than by the caller, so that its constants stay in this function's
+/// registers and stack instead of being built and copied through two calls (55–75
+/// fewer instructions per ray in callgrind). `None` for a ray too far from the scene
 /// for the fused test (see [`FMA_REACH`]), which the baseline then traces.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,popcnt")]
