@@ -78,7 +78,7 @@ pub(crate) struct Choice {
 impl Choice {
     /// Whether an item goes first.
     #[inline(always)]
-    fn first<T: Binned>(&self, t: &T) -> bool {
+    pub(crate) fn first<T: Binned>(&self, t: &T) -> bool {
         self.grid.bin(t.lo(), t.hi())[self.axis] < self.boundary
     }
 }

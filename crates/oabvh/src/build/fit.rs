@@ -29,6 +29,12 @@ pub(crate) trait Fitter: Sync {
     fn leaf_shape(&self, tri: &[Vec3; 3]) -> Self::Shape;
     fn leaf_hull(&self, tri: &[Vec3; 3]) -> Self::Hull;
     fn merge(&self, a: &Self::Shape, b: &Self::Shape) -> Self::Shape;
+    /// Grows `shape` by a triangle: `merge(shape, leaf_shape(tri))`, in place where a
+    /// shape is large enough for the copies to matter.
+    #[inline]
+    fn grow(&self, shape: &mut Self::Shape, tri: &[Vec3; 3]) {
+        *shape = self.merge(shape, &self.leaf_shape(tri));
+    }
     /// Surface area of the hull of the union of two clusters.
     fn merged_cost(&self, a: &Self::Shape, b: &Self::Shape) -> f32;
     /// The shape's (min, max) corners where shapes are axis aligned boxes, which lets the
@@ -239,6 +245,20 @@ impl Fitter for ObbFitter {
         s
     }
 
+    #[inline]
+    fn grow(&self, s: &mut FrameExtents, tri: &[Vec3; 3]) {
+        for a in 0..3 {
+            let [fx, fy, fz] = &self.soa[a];
+            for k in 0..K {
+                let d0 = fx[k] * tri[0].x + fy[k] * tri[0].y + fz[k] * tri[0].z;
+                let d1 = fx[k] * tri[1].x + fy[k] * tri[1].y + fz[k] * tri[1].z;
+                let d2 = fx[k] * tri[2].x + fy[k] * tri[2].y + fz[k] * tri[2].z;
+                s.lo[a][k] = fmin(s.lo[a][k], fmin(fmin(d0, d1), d2));
+                s.hi[a][k] = fmax(s.hi[a][k], fmax(fmax(d0, d1), d2));
+            }
+        }
+    }
+
     fn leaf_hull(&self, tri: &[Vec3; 3]) -> Obb {
         match triangle_frame(tri) {
             Some(f) => Obb::fit(f, tri),
@@ -323,5 +343,31 @@ impl Fitter for ObbFitter {
             (lo, hi) = corner(0);
         }
         Obb::from_frame_bounds(frame, lo, hi)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// The oriented fitter's in-place `grow` is `merge` with the leaf shape, bit for bit.
+    #[test]
+    fn grow_in_place_is_merge_with_the_leaf_shape() {
+        let f = ObbFitter::new(0.9);
+        let mut rng = Rng::new(3);
+        let (mut grown, mut merged) = (FrameExtents::default(), FrameExtents::default());
+        for _ in 0..200 {
+            let t = [0; 3].map(|_| rng.unit_vector() * rng.range(0.1, 10.0));
+            f.grow(&mut grown, &t);
+            merged = f.merge(&merged, &f.leaf_shape(&t));
+            let bits = |s: &FrameExtents| {
+                (
+                    s.lo.map(|a| a.map(f32::to_bits)),
+                    s.hi.map(|a| a.map(f32::to_bits)),
+                )
+            };
+            assert_eq!(bits(&grown), bits(&merged));
+        }
     }
 }

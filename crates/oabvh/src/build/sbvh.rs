@@ -9,7 +9,7 @@
 use super::binned::{self, Binned, Bounds, Choice};
 use super::fit::{Child, Fitter};
 use super::top_down::{join_counted, PARALLEL_MIN};
-use super::tree::BuildTree;
+use super::tree::{par_filled, BuildTree};
 use super::BuildOptions;
 use glam::{Vec3, Vec3A};
 use std::sync::atomic::AtomicUsize;
@@ -59,11 +59,35 @@ impl Binned for Ref {
     }
 }
 
-/// The topology as built, before ids and hulls.
-enum Tree {
-    Leaf(Ref),
-    Node(Box<[Tree; 2]>),
+/// The topology and hulls as built, before ids.
+enum Tree<H> {
+    Leaf(Ref, H),
+    /// Children, hull and leaf count.
+    Node(Box<[Tree<H>; 2]>, H, u32),
 }
+
+impl<H> Tree<H> {
+    fn hull(&self) -> &H {
+        match self {
+            Tree::Leaf(_, h) | Tree::Node(_, h, _) => h,
+        }
+    }
+
+    fn leaves(&self) -> u32 {
+        match self {
+            Tree::Leaf(..) => 1,
+            Tree::Node(_, _, leaves) => *leaves,
+        }
+    }
+}
+
+/// A built subtree, its shape and, for a leaf, its triangle (which the oriented fitter's
+/// parent may align to).
+type Built<F> = (
+    Tree<<F as Fitter>::Hull>,
+    <F as Fitter>::Shape,
+    Option<[Vec3; 3]>,
+);
 
 struct Ctx<'a, F: Fitter> {
     f: &'a F,
@@ -258,18 +282,37 @@ fn split_at_plane(refs: &[Ref], plane: &Plane, budget: usize) -> (Vec<Ref>, Vec<
     (left, right, added)
 }
 
-/// Σ count · hull area of the given sides, by the fitter's merge cost (for oriented
-/// boxes the least area over the fixed rotations).
-fn fitted_cost<F: Fitter>(f: &F, sides: [&[Ref]; 2]) -> f32 {
-    sides
-        .iter()
-        .map(|side| {
-            let shape = side.iter().fold(F::Shape::default(), |acc, r| {
-                f.merge(&acc, &f.leaf_shape(&r.tri))
-            });
-            side.len() as f32 * f.merged_cost(&shape, &shape)
-        })
-        .sum()
+/// The merged shape of `refs`' triangles.
+fn shape_of<'r, F: Fitter>(f: &F, refs: impl IntoIterator<Item = &'r Ref>) -> F::Shape {
+    let mut shape = F::Shape::default();
+    refs.into_iter().for_each(|r| f.grow(&mut shape, &r.tri));
+    shape
+}
+
+/// `count · hull area` of a side, by the fitter's merge cost (for oriented boxes the
+/// least area over the fixed rotations).
+fn side_cost<F: Fitter>(f: &F, shape: &F::Shape, count: usize) -> f32 {
+    count as f32 * f.merged_cost(shape, shape)
+}
+
+/// Σ count · hull area of the object split's sides (or the median halves where there is
+/// none), without moving the references.
+fn whole_cost<F: Fitter>(f: &F, refs: &[Ref], object: Option<&Choice>) -> f32 {
+    let first = object.map(|o| refs.iter().filter(|r| o.first(*r)).count());
+    match first {
+        Some(m) if m > 0 && m < refs.len() => {
+            let o = object.expect("an object split");
+            let pick = |side: bool| refs.iter().filter(move |r| o.first(*r) == side);
+            side_cost(f, &shape_of(f, pick(true)), m)
+                + side_cost(f, &shape_of(f, pick(false)), refs.len() - m)
+        }
+        _ => {
+            let mut whole = refs.to_vec();
+            median_order(&mut whole);
+            let (a, b) = whole.split_at(whole.len() / 2);
+            side_cost(f, &shape_of(f, a), a.len()) + side_cost(f, &shape_of(f, b), b.len())
+        }
+    }
 }
 
 /// Whether cutting into `sides` costs less, by the hulls' own areas, than the object split
@@ -278,30 +321,46 @@ fn fitted_cost<F: Fitter>(f: &F, sides: [&[Ref]; 2]) -> f32 {
 /// corrugated roof, cutting wherever the bins said so cost 29 % more tests per diffuse
 /// ray with oriented boxes and 14 % more with axis aligned ones (whose sides, once
 /// references are kept whole, are not what the bins estimated); checked, it cuts nothing
-/// there, and sponza needs 2 % fewer tests.
+/// there, and sponza needs 2 % fewer tests. Both costs are taken on two threads where
+/// the node is large (the top of the tree, where the other thread would wait).
 fn cut_fits_better<F: Fitter>(
     f: &F,
     refs: &[Ref],
     object: Option<&Choice>,
     sides: [&[Ref]; 2],
 ) -> bool {
-    let mut whole = refs.to_vec();
-    let mid = object
-        .map(|o| binned::partition(&mut whole, o))
-        .filter(|&m| m > 0 && m < whole.len())
-        .unwrap_or(whole.len() / 2);
-    let (a, b) = whole.split_at(mid);
-    fitted_cost(f, sides) < fitted_cost(f, [a, b])
+    let cut = || {
+        side_cost(f, &shape_of(f, sides[0]), sides[0].len())
+            + side_cost(f, &shape_of(f, sides[1]), sides[1].len())
+    };
+    let whole = || whole_cost(f, refs, object);
+
+    let (cut, whole) = if refs.len() > PARALLEL_MIN {
+        rayon::join(cut, whole)
+    } else {
+        (cut(), whole())
+    };
+    cut < whole
 }
 
-/// Builds the subtree over `refs`, which may add at most `budget` references by cuts.
-fn build_rec<F: Fitter>(ctx: &Ctx<F>, mut refs: Vec<Ref>, budget: usize, depth: usize) -> Tree {
+/// Orders references by (triangle, corners), for median halves where no split separates
+/// them.
+fn median_order(refs: &mut [Ref]) {
+    refs.sort_unstable_by_key(|r| (r.prim, r.tri.map(|v| v.to_array().map(f32::to_bits))));
+}
+
+/// Builds the subtree over `refs`, which may add at most `budget` references by cuts,
+/// fitting its hulls on the way back (on the threads that built it). Object splits
+/// partition `refs` in place; only a cut makes new lists (its sides, with the pieces).
+fn build_rec<F: Fitter>(ctx: &Ctx<F>, refs: &mut [Ref], budget: usize, depth: usize) -> Built<F> {
     if refs.len() == 1 {
-        return Tree::Leaf(refs[0]);
+        let r = refs[0];
+        let (hull, shape) = (ctx.f.leaf_hull(&r.tri), ctx.f.leaf_shape(&r.tri));
+        return (Tree::Leaf(r, hull), shape, Some(r.tri));
     }
     let count = refs.len();
     let object = (depth < MAX_SAH_DEPTH)
-        .then(|| binned::best_in::<BINS, _>(&refs))
+        .then(|| binned::best_in::<BINS, _>(refs))
         .flatten();
     let overlap = |o: &Choice| {
         let [a, b] = o.sides;
@@ -317,45 +376,66 @@ fn build_rec<F: Fitter>(ctx: &Ctx<F>, mut refs: Vec<Ref>, budget: usize, depth: 
         _ => {
             let mut bounds = Bounds::EMPTY;
             refs.iter().for_each(|r| bounds.grow(r.lo, r.hi));
-            spatial_split(&refs, &bounds)
+            spatial_split(refs, &bounds)
         }
     };
     let cut = match spatial {
         Some(p) if object.as_ref().is_none_or(|o| p.cost < o.cost) => {
-            let (l, r, _) = split_at_plane(&refs, &p, budget);
+            let (l, r, _) = split_at_plane(refs, &p, budget);
             let sides = !l.is_empty() && !r.is_empty();
-            (sides && cut_fits_better(ctx.f, &refs, object.as_ref(), [&l, &r])).then_some((l, r))
+            (sides && cut_fits_better(ctx.f, refs, object.as_ref(), [&l, &r])).then_some((l, r))
         }
         _ => None,
     };
-    let (left, right) = match cut {
-        Some(sides) => sides,
+    let ((lt, ls, ltri), (rt, rs, rtri)) = match cut {
+        Some((mut left, mut right)) => children(ctx, &mut left, &mut right, count, budget, depth),
         None => {
             let mid = object
-                .map(|o| binned::partition(&mut refs, &o))
+                .map(|o| binned::partition(refs, &o))
                 .filter(|&m| m > 0 && m < count)
                 .unwrap_or_else(|| {
-                    // Halves in (triangle, corner) order, where no split separates them.
-                    refs.sort_unstable_by_key(|r| {
-                        (r.prim, r.tri.map(|v| v.to_array().map(f32::to_bits)))
-                    });
+                    median_order(refs);
                     count / 2
                 });
-            let right = refs.split_off(mid);
-            (refs, right)
+            let (left, right) = refs.split_at_mut(mid);
+            children(ctx, left, right, count, budget, depth)
         }
     };
-    let extra = (left.len() + right.len()) - count;
+    let shape = ctx.f.merge(&ls, &rs);
+    let hull = ctx.f.parent_hull(
+        &shape,
+        Child {
+            hull: lt.hull(),
+            tri: ltri.as_ref(),
+        },
+        Child {
+            hull: rt.hull(),
+            tri: rtri.as_ref(),
+        },
+    );
+    let leaves = lt.leaves() + rt.leaves();
+    (Tree::Node(Box::new([lt, rt]), hull, leaves), shape, None)
+}
+
+/// Builds a node's two children (of a node of `count` references and `budget`), in
+/// parallel where they are large.
+fn children<F: Fitter>(
+    ctx: &Ctx<F>,
+    left: &mut [Ref],
+    right: &mut [Ref],
+    count: usize,
+    budget: usize,
+    depth: usize,
+) -> (Built<F>, Built<F>) {
+    let (nl, nr) = (left.len(), right.len());
     // What is left of the budget goes to the children by their sizes.
-    let rest = budget - extra;
-    let left_budget =
-        (rest as u64 * left.len() as u64 / (left.len() + right.len()) as u64) as usize;
+    let rest = budget - (nl + nr - count);
+    let left_budget = (rest as u64 * nl as u64 / (nl + nr) as u64) as usize;
     let right_budget = rest - left_budget;
-    let (l, r) = if left.len() + right.len() > PARALLEL_MIN {
-        let sizes = [left.len(), right.len()];
+    if nl + nr > PARALLEL_MIN {
         join_counted(
             (&ctx.done, ctx.n, ctx.opts),
-            sizes,
+            [nl, nr],
             || build_rec(ctx, left, left_budget, depth + 1),
             || build_rec(ctx, right, right_budget, depth + 1),
         )
@@ -364,53 +444,66 @@ fn build_rec<F: Fitter>(ctx: &Ctx<F>, mut refs: Vec<Ref>, budget: usize, depth: 
             build_rec(ctx, left, left_budget, depth + 1),
             build_rec(ctx, right, right_budget, depth + 1),
         )
-    };
-    Tree::Node(Box::new([l, r]))
+    }
 }
 
-/// Ids, pieces and hulls of a built topology: leaves numbered in order from 0, inner
-/// nodes after all leaves, each after its children.
-struct Emit<'a, F: Fitter> {
-    f: &'a F,
-    pieces: Vec<[Vec3; 3]>,
-    prims: Vec<u32>,
-    leaf_hulls: Vec<F::Hull>,
-    inner: Vec<([u32; 2], F::Hull)>,
+/// Where a subtree's ids go: its leaves' pieces, triangles and hulls, numbered from
+/// `leaf_base`, and its inner nodes, numbered from `inner_base` (children before
+/// parents, the left subtree's before the right one's).
+struct Emit<'a, H> {
+    pieces: &'a mut [[Vec3; 3]],
+    prims: &'a mut [u32],
+    leaf_hulls: &'a mut [H],
+    inner: &'a mut [([u32; 2], H)],
+    leaf_base: u32,
+    inner_base: u32,
 }
 
 /// Inner node ids before all leaves are counted: this bit and the inner node's index.
 const INNER: u32 = 1 << 31;
 
-impl<F: Fitter> Emit<'_, F> {
-    fn emit(&mut self, t: Tree) -> (u32, F::Shape, F::Hull, Option<[Vec3; 3]>) {
-        match t {
-            Tree::Leaf(r) => {
-                let hull = self.f.leaf_hull(&r.tri);
-                self.pieces.push(r.tri);
-                self.prims.push(r.prim);
-                self.leaf_hulls.push(hull);
-                let id = self.pieces.len() as u32 - 1;
-                (id, self.f.leaf_shape(&r.tri), hull, Some(r.tri))
-            }
-            Tree::Node(kids) => {
-                let [l, r] = *kids;
-                let (li, ls, lh, lt) = self.emit(l);
-                let (ri, rs, rh, rt) = self.emit(r);
-                let shape = self.f.merge(&ls, &rs);
-                let hull = self.f.parent_hull(
-                    &shape,
-                    Child {
-                        hull: &lh,
-                        tri: lt.as_ref(),
-                    },
-                    Child {
-                        hull: &rh,
-                        tri: rt.as_ref(),
-                    },
-                );
-                self.inner.push(([li, ri], hull));
-                (INNER | (self.inner.len() as u32 - 1), shape, hull, None)
-            }
+/// Writes `t` into `out`, disjoint subtrees in parallel above [`PARALLEL_MIN`] leaves
+/// (the tree is also freed there); returns the root's id.
+fn emit<H: Copy + Send>(t: Tree<H>, out: Emit<H>) -> u32 {
+    match t {
+        Tree::Leaf(r, hull) => {
+            out.pieces[0] = r.tri;
+            out.prims[0] = r.prim;
+            out.leaf_hulls[0] = hull;
+            out.leaf_base
+        }
+        Tree::Node(kids, hull, leaves) => {
+            let [l, r] = *kids;
+            let nl = l.leaves() as usize;
+            let (lp, rp) = out.pieces.split_at_mut(nl);
+            let (lprim, rprim) = out.prims.split_at_mut(nl);
+            let (lh, rh) = out.leaf_hulls.split_at_mut(nl);
+            let (mine, inner) = out.inner.split_last_mut().expect("an inner node");
+            let (li, ri) = inner.split_at_mut(nl - 1);
+            let left = Emit {
+                pieces: lp,
+                prims: lprim,
+                leaf_hulls: lh,
+                inner: li,
+                leaf_base: out.leaf_base,
+                inner_base: out.inner_base,
+            };
+            let right = Emit {
+                pieces: rp,
+                prims: rprim,
+                leaf_hulls: rh,
+                inner: ri,
+                leaf_base: out.leaf_base + nl as u32,
+                inner_base: out.inner_base + nl as u32 - 1,
+            };
+            let ids = if leaves as usize > PARALLEL_MIN {
+                let (a, b) = rayon::join(|| emit(l, left), || emit(r, right));
+                [a, b]
+            } else {
+                [emit(l, left), emit(r, right)]
+            };
+            *mine = (ids, hull);
+            INNER | (out.inner_base + leaves - 2)
         }
     }
 }
@@ -423,7 +516,7 @@ pub(crate) fn build<F: Fitter>(
 ) -> (BuildTree<F::Hull>, Vec<[Vec3; 3]>, Vec<u32>) {
     use rayon::prelude::*;
     let n = tris.len();
-    let refs: Vec<Ref> = tris
+    let mut refs: Vec<Ref> = tris
         .par_iter()
         .enumerate()
         // A degenerate triangle (never hit) as the point the traversal stores for it, so
@@ -440,27 +533,44 @@ pub(crate) fn build<F: Fitter>(
         opts,
     };
     let budget = opts.spatial_budget(n);
-    let tree = build_rec(&ctx, refs, budget, 0);
-    let mut e = Emit {
-        f,
-        pieces: Vec::new(),
-        prims: Vec::new(),
-        leaf_hulls: Vec::new(),
-        inner: Vec::new(),
+    let (tree, ..) = build_rec(&ctx, &mut refs, budget, 0);
+    drop(refs);
+    let m = tree.leaves() as usize;
+    let mut pieces = par_filled(m, [Vec3::ZERO; 3]);
+    let mut prims = par_filled(m, 0u32);
+    let mut leaf_hulls = par_filled(2 * m - 1, F::Hull::default());
+    let mut inner = par_filled(m - 1, ([0u32; 2], F::Hull::default()));
+    let root_id = emit(
+        tree,
+        Emit {
+            pieces: &mut pieces,
+            prims: &mut prims,
+            leaf_hulls: &mut leaf_hulls[..m],
+            inner: &mut inner,
+            leaf_base: 0,
+            inner_base: 0,
+        },
+    );
+    let id = |c: u32| {
+        if c & INNER != 0 {
+            m as u32 + (c & !INNER)
+        } else {
+            c
+        }
     };
-    let (root_id, ..) = e.emit(tree);
-    let m = e.pieces.len() as u32;
-    let id = |c: u32| if c & INNER != 0 { m + (c & !INNER) } else { c };
-    let mut hulls = e.leaf_hulls;
-    hulls.extend(e.inner.iter().map(|s| s.1));
+    let mut hulls = leaf_hulls;
+    hulls[m..]
+        .par_iter_mut()
+        .zip(&inner)
+        .for_each(|(h, s)| *h = s.1);
     let tree = BuildTree {
-        n: m as usize,
-        children: e.inner.iter().map(|s| s.0.map(id)).collect(),
+        n: m,
+        children: inner.par_iter().map(|s| s.0.map(id)).collect(),
         hulls,
         root: id(root_id),
         children_first: true,
     };
-    (tree, e.pieces, e.prims)
+    (tree, pieces, prims)
 }
 
 #[cfg(test)]
@@ -499,6 +609,39 @@ mod tests {
                 "{sum} vs {}",
                 area(&t)
             );
+        }
+    }
+
+    /// The object split's cost taken in place is the cost of the sides that
+    /// partitioning the references would give, for both fitters, on random triangles.
+    #[test]
+    fn whole_cost_in_place_equals_the_partitioned_sides() {
+        use crate::build::fit::{AabbFitter, ObbFitter};
+        fn check<F: Fitter>(f: &F, refs: &[Ref]) {
+            let object = binned::best_in::<BINS, _>(refs).expect("a split");
+            let mut moved = refs.to_vec();
+            let m = binned::partition(&mut moved, &object);
+            assert!(m > 0 && m < moved.len());
+            let (a, b) = moved.split_at(m);
+            let want =
+                side_cost(f, &shape_of(f, a), a.len()) + side_cost(f, &shape_of(f, b), b.len());
+            assert_eq!(whole_cost(f, refs, Some(&object)).to_bits(), want.to_bits());
+        }
+        let mut rng = Rng::new(11);
+        for round in 0..20 {
+            let refs: Vec<Ref> = (0..50 + 40 * round)
+                .map(|i| {
+                    let c = Vec3::new(
+                        rng.range(-5.0, 5.0),
+                        rng.range(-5.0, 5.0),
+                        rng.range(-5.0, 5.0),
+                    );
+                    let t = [0; 3].map(|_| c + rng.unit_vector() * rng.range(0.1, 2.0));
+                    Ref::new(t, i)
+                })
+                .collect();
+            check(&AabbFitter, &refs);
+            check(&ObbFitter::new(0.9), &refs);
         }
     }
 
