@@ -123,6 +123,11 @@ pub(crate) struct Tuning {
     #[arg(long, default_value_t = BuildOptions::default().ploc_top_split,
           value_parser = parse_fraction)]
     pub(crate) ploc_top_split: f32,
+    /// PLOC: at most this fraction of the top split's nodes (0 to 1) are reinserted
+    /// where they add the least area (0: none; README, How it works)
+    #[arg(long, default_value_t = BuildOptions::default().reinsert,
+          value_parser = parse_fraction)]
+    pub(crate) reinsert: f32,
     /// SBVH: at most how many more pieces, as a fraction of the triangle count (0 to 4),
     /// spatial splits may cut triangles into (README, How it works)
     #[arg(long, default_value_t = BuildOptions::default().spatial_splits,
@@ -157,6 +162,7 @@ impl Tuning {
         BuildOptions {
             ploc_radius: self.ploc_radius as usize,
             ploc_top_split: self.ploc_top_split,
+            reinsert: self.reinsert,
             spatial_splits: self.spatial_splits,
             ..opts
         }

@@ -238,3 +238,54 @@ fn broken_pieces_fail_validation() {
     lost.pieces.clear();
     fails(&lost, "triangles stored, mesh has", "repeated");
 }
+
+/// Reinsertion in PLOC's top: valid hierarchies, and with axis aligned boxes never a
+/// higher SAH cost (each move lowers the boxes' area or keeps it) on the in-repo
+/// meshes; on sponza, whose large floor and wall triangles the top places badly, a
+/// lower SAH cost and fewer tests per diffuse ray for both hulls.
+#[test]
+fn reinsertion_lowers_the_cost() {
+    let none = |opts: &BuildOptions| BuildOptions {
+        reinsert: 0.0,
+        ..opts.clone()
+    };
+    let bunny = common::repo_mesh("bunny-small.obj");
+    for m in [&bunny, &room(), &corrugated_roof(RoofParams::default())] {
+        for hull in [HullKind::Aabb, HullKind::Obb] {
+            let opts = BuildOptions::new(Builder::Ploc, hull);
+            assert!(opts.reinsert > 0.0);
+            let with = build(m, &opts).unwrap();
+            with.validate(m).unwrap();
+            let without = build(m, &none(&opts)).unwrap();
+            let (a, b) = (with.sah_cost(), without.sah_cost());
+            eprintln!(
+                "{} {hull}: SAH cost {a:.2} with reinsertion, {b:.2} without",
+                m.name
+            );
+            if hull == HullKind::Aabb {
+                assert!(a <= b * (1.0 + 1e-5), "{} {hull}: {a} > {b}", m.name);
+            }
+        }
+    }
+    let Some(sponza) = common::shared_mesh("sponza.obj") else {
+        return;
+    };
+    for hull in [HullKind::Aabb, HullKind::Obb] {
+        let opts = BuildOptions::new(Builder::Ploc, hull);
+        let with = build(&sponza, &opts).unwrap();
+        with.validate(&sponza).unwrap();
+        let without = build(&sponza, &none(&opts)).unwrap();
+        let (a, b) = (with.sah_cost(), without.sah_cost());
+        assert!(
+            a < 0.95 * b,
+            "sponza {hull}: SAH cost {a} with, {b} without"
+        );
+        let (ta, tb) = (
+            diffuse_tests(&sponza, &opts),
+            diffuse_tests(&sponza, &none(&opts)),
+        );
+        let said = format!("sponza {hull}: SAH {a:.2} / {b:.2}, {ta:.1} / {tb:.1} tests per diffuse ray with / without reinsertion");
+        assert!(ta < tb, "{said}");
+        eprintln!("{said}");
+    }
+}

@@ -185,6 +185,7 @@ pub(crate) fn cluster<F: Fitter>(
             &mut items,
             &mut children[made..],
             &mut hulls,
+            opts.reinsert,
         )
     };
     BuildTree {

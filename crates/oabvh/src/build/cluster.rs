@@ -453,6 +453,7 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
             &mut items,
             &mut children[made..],
             &mut hulls,
+            opts.reinsert,
         )
     };
     BuildTree {

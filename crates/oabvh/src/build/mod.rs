@@ -11,6 +11,7 @@ mod morton;
 mod options;
 mod ploc;
 mod reference;
+mod reinsert;
 mod sah;
 mod sbvh;
 mod top_down;

@@ -69,6 +69,9 @@ impl FromStr for Builder {
 /// The default [`BuildOptions::ploc_top_split`].
 const TOP_DEFAULT: f32 = 0.25;
 
+/// The default [`BuildOptions::reinsert`].
+const REINSERT_DEFAULT: f32 = 0.2;
+
 /// The default [`BuildOptions::spatial_splits`].
 const SPATIAL_DEFAULT: f32 = 0.3;
 
@@ -90,6 +93,14 @@ pub struct BuildOptions {
     /// four triangles on average), traced the shared meshes' diffuse rays 1.07–1.13× and
     /// the corrugated roof's 1.24× as fast as 0, at the same OBB build time on dragon.
     pub ploc_top_split: f32,
+    /// PLOC: at most this fraction of the nodes of the top split's tree (0 to 1) are
+    /// taken out and put back where their boxes add the least area, those whose
+    /// siblings leave the most of their parent's box unexplained first, until a batch of
+    /// moves saves less than 0.01 % of the cost; 0 reinserts none, and without a top
+    /// split there is none. The default, 0.2, lowered the SAH cost of sponza's default
+    /// hierarchy from 70.2 to 61.2 and sibenik's from 48.9 to 45.2 (README, What each
+    /// lever did).
+    pub reinsert: f32,
     /// SBVH: spatial splits may add at most this fraction of the triangle count as pieces
     /// of cut triangles (at most 4; 0 makes it a plain binned SAH build). The default,
     /// 0.3, needs 3–7 % fewer node and triangle tests per diffuse ray than 0.1 on the
@@ -112,6 +123,7 @@ impl Default for BuildOptions {
             ploc_radius: 8,
             ploc_top_split: TOP_DEFAULT,
             spatial_splits: SPATIAL_DEFAULT,
+            reinsert: REINSERT_DEFAULT,
             obb_keep_aabb_ratio: 0.9,
             reference_max_triangles: 20_000,
             progress: None,
@@ -127,6 +139,7 @@ impl fmt::Debug for BuildOptions {
             .field("ploc_radius", &self.ploc_radius)
             .field("ploc_top_split", &self.ploc_top_split)
             .field("spatial_splits", &self.spatial_splits)
+            .field("reinsert", &self.reinsert)
             .field("obb_keep_aabb_ratio", &self.obb_keep_aabb_ratio)
             .field("reference_max_triangles", &self.reference_max_triangles)
             .finish_non_exhaustive()

@@ -13,6 +13,7 @@
 
 use super::binned::{self, Binned};
 use super::fit::{Child, Fitter};
+use super::reinsert;
 use glam::{Vec3, Vec3A};
 
 /// Item counts above which the two halves are split in parallel.
@@ -85,6 +86,7 @@ pub(crate) fn split_top<F: Fitter>(
     items: &mut [Item],
     children: &mut [[u32; 2]],
     hulls: &mut [F::Hull],
+    reinsert: f32,
 ) -> u32 {
     assert!(!items.is_empty() && children.len() == items.len() - 1);
     let first_id = hulls.len() - children.len();
@@ -96,7 +98,87 @@ pub(crate) fn split_top<F: Fitter>(
         hulls: below,
         first_id: first_id as u32,
     };
-    subtree(&below, items, 0, children, above, 0).0
+    let root = subtree(&below, items, 0, children, above, 0).0;
+    if reinsert > 0.0 && items.len() >= 4 {
+        return reinsert_top(&below, items, children, above, root, reinsert);
+    }
+    root
+}
+
+/// The top's clusters, as the leaves [`reinsert::optimize`] reads.
+struct Clusters<'a, F: Fitter> {
+    below: &'a Below<'a, F>,
+    items: &'a [Item],
+}
+
+impl<F: Fitter> reinsert::Leaves<F> for Clusters<'_, F> {
+    fn len(&self) -> usize {
+        self.items.len()
+    }
+    fn bounds(&self, i: usize) -> reinsert::Box3 {
+        reinsert::Box3 {
+            lo: self.items[i].lo,
+            hi: self.items[i].hi,
+        }
+    }
+    fn shape(&self, i: usize) -> F::Shape {
+        self.below.shapes[self.items[i].slot as usize]
+    }
+    fn hull(&self, i: usize) -> F::Hull {
+        self.below.hulls[self.items[i].id as usize]
+    }
+    fn tri(&self, i: usize) -> Option<&[Vec3; 3]> {
+        self.below.tris.get(self.items[i].id as usize)
+    }
+}
+
+/// Reinserts nodes of the top over `items` (its leaves; inner node `first_id + k` has
+/// `children[k]` and `hulls[k]`, the root `root`); returns the new root's id.
+fn reinsert_top<F: Fitter>(
+    below: &Below<F>,
+    items: &[Item],
+    children: &mut [[u32; 2]],
+    hulls: &mut [F::Hull],
+    root: u32,
+    fraction: f32,
+) -> u32 {
+    let (m, first) = (items.len() as u32, below.first_id);
+    // Each cluster's position, by its id (all below `first`).
+    let mut local = vec![u32::MAX; first as usize];
+    for (i, it) in items.iter().enumerate() {
+        local[it.id as usize] = i as u32;
+    }
+    let to_local = |c: u32| {
+        if c >= first {
+            m + (c - first)
+        } else {
+            local[c as usize]
+        }
+    };
+    for c in children.iter_mut() {
+        *c = c.map(to_local);
+    }
+    let new_root = reinsert::optimize(
+        below.f,
+        &Clusters { below, items },
+        reinsert::Tree {
+            children,
+            hulls,
+            root: to_local(root),
+        },
+        fraction,
+    );
+    let to_global = |c: u32| {
+        if c >= m {
+            first + (c - m)
+        } else {
+            items[c as usize].id
+        }
+    };
+    for c in children.iter_mut() {
+        *c = c.map(to_global);
+    }
+    to_global(new_root)
 }
 
 /// The subtree over `items`, its inner nodes at offsets `base..` of the top's (the root
@@ -210,7 +292,15 @@ mod tests {
         let mut hulls: Vec<Aabb> = tris.iter().map(|t| f.leaf_hull(t)).collect();
         hulls.resize(2 * n - 1, Aabb::EMPTY);
         let mut children = vec![[0u32; 2]; n - 1];
-        let root = split_top(&f, &tris, &shapes, &mut items, &mut children, &mut hulls);
+        let root = split_top(
+            &f,
+            &tris,
+            &shapes,
+            &mut items,
+            &mut children,
+            &mut hulls,
+            0.0,
+        );
         let hulls = hulls.split_off(n);
         Top {
             root,

@@ -1,0 +1,74 @@
+//! The default PLOC build with and without reinsertion, alternated in one process (this
+//! machine's speed drifts too much for separate runs to compare):
+//! `cargo run --release -p oabvh --example reinsert_ab -- MESH [ROUNDS]` prints the
+//! SAH costs, the median ratio of build times (and its quartiles) over ROUNDS (default
+//! 7) alternated builds, and for the `primary` and `diffuse` sets at 256×256 the median
+//! ratio of tracing speeds of the two wide forms over ROUNDS passes, each timed between
+//! two passes of the other.
+use oabvh::rays::standard_rays;
+use oabvh::{build, BuildOptions, Mesh, WideBvh};
+use std::time::Instant;
+
+/// The median and quartiles of `v`.
+fn quartiles(mut v: Vec<f64>) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    (v[n / 2], v[n / 4], v[(3 * n) / 4])
+}
+
+fn main() {
+    let a: Vec<String> = std::env::args().skip(1).collect();
+    let path = a.first().expect("usage: reinsert_ab MESH [ROUNDS]");
+    let rounds: usize = a
+        .get(1)
+        .map_or(7, |r| r.parse().expect("ROUNDS is a number"));
+    let mesh = Mesh::load(path).unwrap_or_else(|e| panic!("{e}"));
+    let with = BuildOptions::default();
+    let without = BuildOptions {
+        reinsert: 0.0,
+        ..with.clone()
+    };
+    let timed = |o: &BuildOptions| {
+        let t = Instant::now();
+        let b = build(&mesh, o).unwrap();
+        (t.elapsed().as_secs_f64(), b)
+    };
+    let mut ratios = Vec::new();
+    let (mut b0, mut b1) = (None, None);
+    for _ in 0..rounds {
+        let (t0, x0) = timed(&without);
+        let (t1, x1) = timed(&with);
+        ratios.push(t1 / t0);
+        (b0, b1) = (Some(x0), Some(x1));
+    }
+    let (b0, b1) = (b0.unwrap(), b1.unwrap());
+    let (m, q1, q3) = quartiles(ratios);
+    println!(
+        "{path}: SAH cost {:.2} without, {:.2} with reinsertion; build time with / without {m:.3} (quartiles {q1:.3}–{q3:.3})",
+        b0.sah_cost(),
+        b1.sah_cost()
+    );
+    let (w0, w1) = (
+        WideBvh::new(&b0, &Default::default()).unwrap(),
+        WideBvh::new(&b1, &Default::default()).unwrap(),
+    );
+    for set in ["primary", "diffuse"] {
+        let rays = standard_rays(set, &mesh, &b0, 256).unwrap();
+        let pass = |w: &WideBvh| {
+            let t = Instant::now();
+            let hits = rays.iter().filter(|r| w.intersect(r).is_some()).count();
+            std::hint::black_box(hits);
+            t.elapsed().as_secs_f64()
+        };
+        let speed: Vec<f64> = (0..rounds)
+            .map(|_| {
+                let before = pass(&w0);
+                let t = pass(&w1);
+                let after = pass(&w0);
+                (before + after) / (2.0 * t)
+            })
+            .collect();
+        let (m, q1, q3) = quartiles(speed);
+        println!("  {set}: speed with / without {m:.3} (quartiles {q1:.3}–{q3:.3})");
+    }
+}

@@ -1,0 +1,550 @@
+//! Reinsertion (after Bittner, Hapala and Havran 2013, and Meister and Bittner 2018): a
+//! tree's subtrees are taken out one at a time and put back where their axis aligned box
+//! adds the least surface area, found by branch and bound from the root; each move
+//! lowers the tree's SAH cost by its boxes or, where the old place is the best, leaves
+//! it. The hulls of the nodes whose subtrees changed are then fitted again, to their
+//! whole sets. PLOC runs it over the top of its tree, the part its top split builds
+//! (see [`super::top_split`]), whose leaves are the clusters.
+
+use super::fit::{Child, Fitter};
+use glam::{Vec3, Vec3A};
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+const NONE: u32 = u32::MAX;
+
+/// An axis aligned box.
+#[derive(Clone, Copy)]
+pub(crate) struct Box3 {
+    /// Smallest corner.
+    pub lo: Vec3A,
+    /// Largest corner.
+    pub hi: Vec3A,
+}
+
+impl Box3 {
+    #[inline(always)]
+    fn union(&self, o: &Box3) -> Box3 {
+        Box3 {
+            lo: self.lo.min(o.lo),
+            hi: self.hi.max(o.hi),
+        }
+    }
+    #[inline(always)]
+    fn area(&self) -> f32 {
+        let e = (self.hi - self.lo).max(Vec3A::ZERO);
+        e.x * e.y + e.y * e.z + e.z * e.x
+    }
+}
+
+/// A search entry: its lower bound, node and induced cost (min-heap by bound).
+struct Entry(f32, u32, f32);
+
+impl PartialEq for Entry {
+    fn eq(&self, o: &Self) -> bool {
+        self.0 == o.0
+    }
+}
+impl Eq for Entry {}
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Entry {
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.0.total_cmp(&self.0)
+    }
+}
+
+struct Topo {
+    n: usize,
+    children: Vec<[u32; 2]>,
+    parent: Vec<u32>,
+    boxes: Vec<Box3>,
+    root: u32,
+}
+
+impl Topo {
+    fn kids(&self, id: u32) -> Option<[u32; 2]> {
+        (id as usize >= self.n).then(|| self.children[id as usize - self.n])
+    }
+
+    /// Recomputes boxes from `id` up to the root.
+    fn refit_up(&mut self, mut id: u32) {
+        while id != NONE {
+            let [a, b] = self.children[id as usize - self.n];
+            self.boxes[id as usize] = self.boxes[a as usize].union(&self.boxes[b as usize]);
+            id = self.parent[id as usize];
+        }
+    }
+
+    fn replace_child(&mut self, p: u32, old: u32, new: u32) {
+        if p == NONE {
+            self.root = new;
+        } else {
+            let c = &mut self.children[p as usize - self.n];
+            if c[0] == old {
+                c[0] = new;
+            } else {
+                c[1] = new;
+            }
+        }
+        self.parent[new as usize] = p;
+    }
+
+    /// Takes subtree `x` out and puts it back where it adds the least area.
+    fn reinsert(&mut self, x: u32, heap: &mut BinaryHeap<Entry>) -> f32 {
+        let p = self.parent[x as usize];
+        let g = self.parent[p as usize];
+        let [a, b] = self.children[p as usize - self.n];
+        let s = if a == x { b } else { a };
+        // Out: the sibling takes the parent's place.
+        let mut gain = self.boxes[p as usize].area();
+        self.replace_child(g, p, s);
+        let mut up = g;
+        while up != NONE {
+            let old = self.boxes[up as usize].area();
+            let [a, b] = self.children[up as usize - self.n];
+            self.boxes[up as usize] = self.boxes[a as usize].union(&self.boxes[b as usize]);
+            gain += old - self.boxes[up as usize].area();
+            up = self.parent[up as usize];
+        }
+        // Search: inserting beside node y costs area(y ∪ x) plus the growth of y's
+        // ancestors (induced).
+        let bx = self.boxes[x as usize];
+        let ax = bx.area();
+        let (mut best, mut best_at) = (f32::INFINITY, s);
+        heap.clear();
+        heap.push(Entry(ax, self.root, 0.0));
+        while let Some(Entry(bound, y, induced)) = heap.pop() {
+            if bound >= best {
+                break;
+            }
+            let merged = self.boxes[y as usize].union(&bx).area();
+            let c = induced + merged;
+            if c < best {
+                best = c;
+                best_at = y;
+            }
+            if let Some(k) = self.kids(y) {
+                let ind = induced + merged - self.boxes[y as usize].area();
+                if ind + ax < best {
+                    for c in k {
+                        heap.push(Entry(ind + ax, c, ind));
+                    }
+                }
+            }
+        }
+        // In: the old parent node becomes the new parent of `best_at` and `x`.
+        let y = best_at;
+        let yp = self.parent[y as usize];
+        self.replace_child(yp, y, p);
+        self.children[p as usize - self.n] = [y, x];
+        self.parent[y as usize] = p;
+        self.parent[x as usize] = p;
+        self.refit_up(p);
+        gain - best
+    }
+}
+
+/// Subtrees with more leaves than this are fitted in parallel.
+const PARALLEL_LEAVES: u32 = 4096;
+
+/// Moves between checks of what they saved.
+const BATCH: usize = 1024;
+/// Reinsertion stops after a batch that saved less than this fraction of the cost.
+const MIN_BATCH_GAIN: f64 = 1e-4;
+
+/// What reinsertion reads of a tree's leaves (numbered `0..len`).
+pub(crate) trait Leaves<F: Fitter>: Sync {
+    fn len(&self) -> usize;
+    /// Leaf `i`'s axis aligned box.
+    fn bounds(&self, i: usize) -> Box3;
+    fn shape(&self, i: usize) -> F::Shape;
+    fn hull(&self, i: usize) -> F::Hull;
+    /// Its triangle where the leaf is one (the oriented fitter may align a parent to it).
+    fn tri(&self, i: usize) -> Option<&[Vec3; 3]>;
+}
+
+/// A tree over `leaves`: inner node `len + k` has children `children[k]` (ids below
+/// `len` are leaves) and hull `hulls[k]`; every inner node comes after its children.
+pub(crate) struct Tree<'a, H> {
+    pub children: &'a mut [[u32; 2]],
+    pub hulls: &'a mut [H],
+    pub root: u32,
+}
+
+/// Lowers `tree`'s SAH cost by reinserting the `fraction` of its nodes whose parents'
+/// boxes their siblings leave the most unexplained, then fits again the hulls of the
+/// nodes whose subtrees changed. Inner nodes are renumbered in post order (depth first,
+/// left before right), still each after its children; returns the root's new id.
+pub(crate) fn optimize<F: Fitter, L: Leaves<F>>(
+    f: &F,
+    leaves: &L,
+    tree: Tree<F::Hull>,
+    fraction: f32,
+) -> u32 {
+    use rayon::prelude::*;
+    let n = leaves.len();
+    if n < 4 || fraction.is_nan() || fraction <= 0.0 {
+        return tree.root;
+    }
+    let total = 2 * n - 1;
+    let mut parent = vec![NONE; total];
+    for (i, c) in tree.children.iter().enumerate() {
+        for &k in c {
+            parent[k as usize] = (n + i) as u32;
+        }
+    }
+    let mut boxes: Vec<Box3> = (0..n).into_par_iter().map(|i| leaves.bounds(i)).collect();
+    boxes.reserve(n - 1);
+    for c in tree.children.iter() {
+        let b = boxes[c[0] as usize].union(&boxes[c[1] as usize]);
+        boxes.push(b);
+    }
+    let mut topo = Topo {
+        n,
+        children: tree.children.to_vec(),
+        parent,
+        boxes,
+        root: tree.root,
+    };
+    // Candidates: the nodes below the root's children, by the area of their parent that
+    // their sibling leaves unexplained (read parent by parent, in id order).
+    let count = ((total as f64 * fraction as f64) as usize).max(1);
+    let mut pairs = Vec::new();
+    (0..n - 1)
+        .into_par_iter()
+        .map(|i| {
+            let [a, b] = topo.children[i];
+            if topo.parent[n + i] == NONE {
+                return [(f32::NEG_INFINITY, a), (f32::NEG_INFINITY, b)];
+            }
+            let (aa, ab) = (topo.boxes[a as usize].area(), topo.boxes[b as usize].area());
+            let ap = topo.boxes[n + i].area();
+            [(ap - ab, a), (ap - aa, b)]
+        })
+        .collect_into_vec(&mut pairs);
+    let cand = pairs.as_flattened_mut();
+    let k = count.min(cand.len());
+    let mut dirty = vec![false; total];
+    cand.select_nth_unstable_by(k - 1, |a, b| b.0.total_cmp(&a.0));
+    let cand = &mut cand[..k];
+    cand.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+    // The tree's cost by its boxes (Σ inner areas), and what each batch of moves saved:
+    // once a batch saves less than [`MIN_BATCH_GAIN`] of it, the rest would save less.
+    let mut cost: f64 = topo.boxes[n..].iter().map(|b| b.area() as f64).sum();
+    let mut heap = BinaryHeap::new();
+    for batch in cand.chunks(BATCH) {
+        let mut saved = 0.0f64;
+        for &(score, x) in batch {
+            let p = topo.parent[x as usize];
+            if score == f32::NEG_INFINITY || p == NONE || topo.parent[p as usize] == NONE {
+                continue;
+            }
+            let g = topo.parent[p as usize];
+            saved += topo.reinsert(x, &mut heap) as f64;
+            // Every ancestor of a marked node is marked, so marking up a path stops at a
+            // marked node; `p`, the moved parent, is marked afresh (its ancestors are new).
+            dirty[p as usize] = true;
+            for start in [g, topo.parent[p as usize]] {
+                let mut up = start;
+                while up != NONE && !dirty[up as usize] {
+                    dirty[up as usize] = true;
+                    up = topo.parent[up as usize];
+                }
+            }
+        }
+        cost -= saved;
+        if saved < MIN_BATCH_GAIN * cost {
+            break;
+        }
+    }
+    drop(pairs);
+    // Inner ids again in post order, so that each subtree's inner nodes are one range.
+    let mut inner = Vec::with_capacity(n - 1);
+    let mut size = vec![1u32; total];
+    let mut new_id = vec![NONE; total];
+    let mut stack = vec![(topo.root, false)];
+    while let Some((id, expanded)) = stack.pop() {
+        match topo.kids(id) {
+            Some([a, b]) if !expanded => {
+                stack.push((id, true));
+                stack.push((b, false));
+                stack.push((a, false));
+            }
+            Some([a, b]) => {
+                size[id as usize] = size[a as usize] + size[b as usize];
+                new_id[id as usize] = (n + inner.len()) as u32;
+                inner.push(id);
+            }
+            None => new_id[id as usize] = id,
+        }
+    }
+    let old_hulls: Vec<F::Hull> = tree.hulls.to_vec();
+    let children: Vec<[u32; 2]> = inner
+        .par_iter()
+        .map(|&id| topo.children[id as usize - n].map(|c| new_id[c as usize]))
+        .collect();
+    tree.children.copy_from_slice(&children);
+    tree.hulls
+        .par_iter_mut()
+        .zip(&inner)
+        .for_each(|(h, &id)| *h = old_hulls[id as usize - n]);
+    let refit = Refit {
+        f,
+        leaves,
+        n,
+        children: tree.children,
+        dirty: &inner
+            .iter()
+            .map(|&id| dirty[id as usize])
+            .collect::<Vec<_>>(),
+        size: &inner
+            .iter()
+            .map(|&id| size[id as usize])
+            .collect::<Vec<_>>(),
+    };
+    let root = (total - 1) as u32;
+    refit.refit(root, tree.hulls);
+    root
+}
+
+/// The hulls' fit after the moves, over inner ids in post order.
+struct Refit<'a, F: Fitter, L> {
+    f: &'a F,
+    leaves: &'a L,
+    n: usize,
+    children: &'a [[u32; 2]],
+    dirty: &'a [bool],
+    /// Leaves under each inner node.
+    size: &'a [u32],
+}
+
+impl<F: Fitter, L: Leaves<F>> Refit<'_, F, L> {
+    /// The shape of subtree `id`, fitting the hulls of its changed nodes; `hulls` holds
+    /// the hulls of its inner nodes (its range of inner ids, `id`'s last).
+    fn refit(&self, id: u32, hulls: &mut [F::Hull]) -> F::Shape {
+        let n = self.n;
+        if (id as usize) < n {
+            return self.leaves.shape(id as usize);
+        }
+        let i = id as usize - n;
+        if !self.dirty[i] {
+            return self.shape(id);
+        }
+        let [a, b] = self.children[i];
+        let inner = |c: u32| {
+            (c as usize)
+                .checked_sub(n)
+                .map_or(0, |k| self.size[k] as usize - 1)
+        };
+        let (lh, rest) = hulls.split_at_mut(inner(a));
+        let (rh, mine) = rest.split_at_mut(inner(b));
+        let (sa, sb) = if self.size[i] > PARALLEL_LEAVES {
+            rayon::join(|| self.refit(a, lh), || self.refit(b, rh))
+        } else {
+            (self.refit(a, lh), self.refit(b, rh))
+        };
+        let hull_of = |c: u32, h: &[F::Hull]| match (c as usize).checked_sub(n) {
+            None => self.leaves.hull(c as usize),
+            Some(_) => *h.last().expect("an inner child's hull"),
+        };
+        let (ha, hb) = (hull_of(a, lh), hull_of(b, rh));
+        let tri = |c: u32| {
+            ((c as usize) < n)
+                .then(|| self.leaves.tri(c as usize))
+                .flatten()
+        };
+        let shape = self.f.merge(&sa, &sb);
+        mine[0] = self.f.parent_hull(
+            &shape,
+            Child {
+                hull: &ha,
+                tri: tri(a),
+            },
+            Child {
+                hull: &hb,
+                tri: tri(b),
+            },
+        );
+        shape
+    }
+
+    /// The shape of an unchanged subtree: its leaves' shapes merged.
+    fn shape(&self, id: u32) -> F::Shape {
+        let n = self.n;
+        if (id as usize) < n {
+            return self.leaves.shape(id as usize);
+        }
+        let i = id as usize - n;
+        let [a, b] = self.children[i];
+        if self.size[i] > PARALLEL_LEAVES {
+            let (sa, sb) = rayon::join(|| self.shape(a), || self.shape(b));
+            return self.f.merge(&sa, &sb);
+        }
+        let mut s = F::Shape::default();
+        let mut stack = vec![id];
+        while let Some(c) = stack.pop() {
+            if (c as usize) < n {
+                s = self.f.merge(&s, &self.leaves.shape(c as usize));
+            } else {
+                stack.extend(self.children[c as usize - n]);
+            }
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::fit::{AabbFitter, ObbFitter};
+    use crate::rng::Rng;
+
+    struct Tris<'a, F: Fitter>(&'a F, Vec<[Vec3; 3]>);
+
+    impl<F: Fitter> Leaves<F> for Tris<'_, F> {
+        fn len(&self) -> usize {
+            self.1.len()
+        }
+        fn bounds(&self, i: usize) -> Box3 {
+            let [a, b, c] = self.1[i].map(Vec3A::from);
+            Box3 {
+                lo: a.min(b).min(c),
+                hi: a.max(b).max(c),
+            }
+        }
+        fn shape(&self, i: usize) -> F::Shape {
+            self.0.leaf_shape(&self.1[i])
+        }
+        fn hull(&self, i: usize) -> F::Hull {
+            self.0.leaf_hull(&self.1[i])
+        }
+        fn tri(&self, i: usize) -> Option<&[Vec3; 3]> {
+            Some(&self.1[i])
+        }
+    }
+
+    /// Every inner hull fitted from scratch, and the Σ of inner box areas, of a tree
+    /// whose inner nodes follow their children; also checks that each leaf is reached
+    /// once from the root.
+    fn fit_all<F: Fitter>(
+        f: &F,
+        l: &Tris<F>,
+        children: &[[u32; 2]],
+        root: u32,
+    ) -> (Vec<F::Hull>, f64) {
+        let n = l.len();
+        let mut shapes: Vec<Option<F::Shape>> = (0..n).map(|i| Some(l.shape(i))).collect();
+        let mut hulls = Vec::new();
+        let mut boxes: Vec<Box3> = (0..n).map(|i| l.bounds(i)).collect();
+        let mut cost = 0.0;
+        for (k, &[a, b]) in children.iter().enumerate() {
+            assert!(
+                (a as usize) < n + k && (b as usize) < n + k,
+                "a child after its parent"
+            );
+            let sa = shapes[a as usize].take().expect("a node with one parent");
+            let sb = shapes[b as usize].take().expect("a node with one parent");
+            let s = f.merge(&sa, &sb);
+            let hull_of = |c: u32| {
+                if (c as usize) < n {
+                    l.hull(c as usize)
+                } else {
+                    hulls[c as usize - n]
+                }
+            };
+            let tri = |c: u32| ((c as usize) < n).then(|| &l.1[c as usize]);
+            let h = f.parent_hull(
+                &s,
+                Child {
+                    hull: &hull_of(a),
+                    tri: tri(a),
+                },
+                Child {
+                    hull: &hull_of(b),
+                    tri: tri(b),
+                },
+            );
+            hulls.push(h);
+            shapes.push(Some(s));
+            let bx = boxes[a as usize].union(&boxes[b as usize]);
+            cost += bx.area() as f64;
+            boxes.push(bx);
+        }
+        assert_eq!(root as usize, n + children.len() - 1);
+        assert_eq!(shapes.iter().filter(|s| s.is_some()).count(), 1, "one root");
+        (hulls, cost)
+    }
+
+    /// Random triangles paired badly (in random order, as a balanced tree): reinsertion
+    /// keeps a tree over every leaf with children first, lowers its box cost, and its
+    /// hulls are exactly those fitted again from scratch (those it refitted and those it
+    /// kept), for both fitters.
+    fn check<F: Fitter>(f: &F, seed: u64) {
+        let mut rng = Rng::new(seed);
+        // One tree large enough for the parallel refit.
+        let n = if seed == 3 {
+            9000
+        } else {
+            300 + seed as usize * 50
+        };
+        let tris: Vec<[Vec3; 3]> = (0..n)
+            .map(|_| {
+                let c = Vec3::new(
+                    rng.range(-9.0, 9.0),
+                    rng.range(-9.0, 9.0),
+                    rng.range(-1.0, 1.0),
+                );
+                [0; 3].map(|_| c + rng.unit_vector() * rng.range(0.05, 3.0))
+            })
+            .collect();
+        let l = Tris(f, tris);
+        // A balanced tree over the leaves in random order.
+        let mut level: Vec<u32> = (0..n as u32).collect();
+        for i in (1..n).rev() {
+            level.swap(i, rng.below(i + 1));
+        }
+        let mut children = Vec::new();
+        while level.len() > 1 {
+            let mut next = Vec::new();
+            for pair in level.chunks(2) {
+                if let [a, b] = pair {
+                    children.push([*a, *b]);
+                    next.push((n + children.len() - 1) as u32);
+                } else {
+                    next.push(pair[0]);
+                }
+            }
+            level = next;
+        }
+        let root = level[0];
+        let (mut hulls, before) = fit_all(f, &l, &children, root);
+        let new_root = optimize(
+            f,
+            &l,
+            Tree {
+                children: &mut children,
+                hulls: &mut hulls,
+                root,
+            },
+            1.0,
+        );
+        let (fresh, after) = fit_all(f, &l, &children, new_root);
+        assert!(after < 0.9 * before, "box cost {before} -> {after}");
+        let bits = |h: &F::Hull| format!("{h:?}");
+        for (k, (a, b)) in hulls.iter().zip(&fresh).enumerate() {
+            assert_eq!(bits(a), bits(b), "inner node {k}");
+        }
+    }
+
+    #[test]
+    fn reinsertion_lowers_the_cost_and_keeps_exact_hulls() {
+        for seed in 0..4 {
+            check(&AabbFitter, seed);
+            check(&ObbFitter::new(0.9), seed);
+        }
+    }
+}
