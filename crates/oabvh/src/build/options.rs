@@ -96,8 +96,9 @@ pub struct BuildOptions {
     /// PLOC: at most this fraction of the nodes of the top split's tree (0 to 1) are
     /// taken out and put back where their boxes add the least area, those whose
     /// siblings leave the most of their parent's box unexplained first, until a batch of
-    /// moves saves less than 0.01 % of the cost; 0 reinserts none, and without a top
-    /// split there is none. The default, 0.2, lowered the SAH cost of sponza's default
+    /// moves saves less than 0.01 % of the cost; where the first batch saves under 1 %
+    /// or all of them under 2 %, the tree is kept as split (the bunny, dragon). 0
+    /// reinserts none, and without a top split there is none. The default, 0.2, lowered the SAH cost of sponza's default
     /// hierarchy from 70.2 to 61.2 and sibenik's from 48.9 to 45.2 (README, What each
     /// lever did).
     pub reinsert: f32,

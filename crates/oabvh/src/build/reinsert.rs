@@ -155,6 +155,10 @@ const PARALLEL_LEAVES: u32 = 4096;
 const BATCH: usize = 1024;
 /// Reinsertion stops after a batch that saved less than this fraction of the cost.
 const MIN_BATCH_GAIN: f64 = 1e-4;
+/// Moves that saved less than this fraction of the cost in all are dropped, and the tree
+/// kept as it was: renumbering it and fitting its hulls again would cost more build time
+/// than they save (on dragon and the bunny they save about 1 %).
+const MIN_TOTAL_GAIN: f64 = 0.02;
 
 /// What reinsertion reads of a tree's leaves (numbered `0..len`).
 pub(crate) trait Leaves<F: Fitter>: Sync {
@@ -231,14 +235,22 @@ pub(crate) fn optimize<F: Fitter, L: Leaves<F>>(
     let mut dirty = vec![false; total];
     cand.select_nth_unstable_by(k - 1, |a, b| b.0.total_cmp(&a.0));
     let cand = &mut cand[..k];
-    cand.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+    // Only the first batch is put in order before it is known whether to go on.
+    let first = BATCH.min(k);
+    if first < k {
+        cand.select_nth_unstable_by(first - 1, |a, b| b.0.total_cmp(&a.0));
+    }
+    cand[..first].sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
     // The tree's cost by its boxes (Σ inner areas), and what each batch of moves saved:
     // once a batch saves less than [`MIN_BATCH_GAIN`] of it, the rest would save less.
-    let mut cost: f64 = topo.boxes[n..].iter().map(|b| b.area() as f64).sum();
+    let start: f64 = topo.boxes[n..].iter().map(|b| b.area() as f64).sum();
+    let mut cost = start;
     let mut heap = BinaryHeap::new();
-    for batch in cand.chunks(BATCH) {
+    let mut done = 0;
+    while done < k {
+        let end = (done + BATCH).min(k);
         let mut saved = 0.0f64;
-        for &(score, x) in batch {
+        for &(score, x) in &cand[done..end] {
             let p = topo.parent[x as usize];
             if score == f32::NEG_INFINITY || p == NONE || topo.parent[p as usize] == NONE {
                 continue;
@@ -257,9 +269,22 @@ pub(crate) fn optimize<F: Fitter, L: Leaves<F>>(
             }
         }
         cost -= saved;
+        if done == 0 {
+            // The first batch saves the most (sponza 15 %, curtains 3 %, sibenik 5 %;
+            // the bunny 0.1 %, dragon 0.2 %): too little, and the rest cannot reach
+            // [`MIN_TOTAL_GAIN`].
+            if saved < 0.5 * MIN_TOTAL_GAIN * start {
+                return tree.root;
+            }
+            cand[first..].sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+        }
+        done = end;
         if saved < MIN_BATCH_GAIN * cost {
             break;
         }
+    }
+    if cost > (1.0 - MIN_TOTAL_GAIN) * start {
+        return tree.root;
     }
     drop(pairs);
     // Inner ids again in post order, so that each subtree's inner nodes are one range.
