@@ -197,9 +197,9 @@ struct TraceArgs {
     #[command(flatten)]
     tuning: Tuning,
     /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
-    /// how it was built, so --builder, --hull, --ploc-radius, --ploc-top-split and
-    /// --spatial-splits are refused beside it)
-    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "spatial_splits"])]
+    /// how it was built, so --builder, --hull, --ploc-radius, --ploc-top-split,
+    /// --reinsert and --spatial-splits are refused beside it)
+    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "reinsert", "spatial_splits"])]
     bvh: Option<PathBuf>,
     /// Write hits here instead of stdout
     #[arg(short = 'o', long = "output")]
@@ -296,6 +296,7 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
             "builder": a.common.builder.name(),
             "ploc_radius": a.tuning.ploc_radius,
             "ploc_top_split": decimal(a.tuning.ploc_top_split),
+            "reinsert": decimal(a.tuning.reinsert),
             "spatial_splits": decimal(a.tuning.spatial_splits),
             "threads": threads,
         });

@@ -76,9 +76,9 @@ pub struct RenderArgs {
     #[arg(long)]
     gpu: bool,
     /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
-    /// how it was built, so --builder, --hull, --ploc-radius, --ploc-top-split and
-    /// --spatial-splits are refused beside it)
-    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "spatial_splits"])]
+    /// how it was built, so --builder, --hull, --ploc-radius, --ploc-top-split,
+    /// --reinsert and --spatial-splits are refused beside it)
+    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "reinsert", "spatial_splits"])]
     bvh: Option<PathBuf>,
     /// Print one JSON line of figures instead of the summary
     #[arg(long)]

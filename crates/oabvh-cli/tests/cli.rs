@@ -156,6 +156,47 @@ fn ploc_top_split_reaches_the_builder() {
     }
 }
 
+/// `--reinsert` reaches the builder: the JSON reports it, on the clutter room (where it
+/// moves subtrees) 0 builds another tree than the default, and values outside 0 to 1
+/// are refused with a message.
+#[test]
+fn reinsert_reaches_the_builder() {
+    let mesh = oabvh::mesh::clutter_room(3000, 21);
+    let mut obj: String = mesh
+        .positions
+        .iter()
+        .map(|p| format!("v {} {} {}\n", p.x, p.y, p.z))
+        .collect();
+    for t in &mesh.triangles {
+        obj += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    let room = tmp("reinsert-room.obj");
+    std::fs::write(&room, obj).unwrap();
+    let t = room.to_str().unwrap().to_string();
+    let built = |extra: &[&str]| {
+        let v = build_json(&t, extra);
+        (
+            v["reinsert"].as_f64().unwrap(),
+            v["sah_cost"].as_f64().unwrap(),
+        )
+    };
+    let (default, none) = (built(&[]), built(&["--reinsert", "0"]));
+    assert_eq!((default.0, none.0), (0.2, 0.0));
+    assert!(
+        default.1 < none.1,
+        "SAH cost {} with, {} without",
+        default.1,
+        none.1
+    );
+    for bad in ["1.5", "-0.1", "some", "NaN"] {
+        let flag = format!("--reinsert={bad}");
+        let out = oabvh(&["build", &t, &flag]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains("from 0 to 1"), "{bad}: {err}");
+    }
+}
+
 /// `--builder sbvh` cuts triangles within `--spatial-splits` (none for 0), traces
 /// exactly as brute force, and its pieces survive a saved file.
 #[test]
@@ -379,6 +420,7 @@ fn saved_hierarchy_traces_the_same() {
         ["--hull", "aabb"],
         ["--ploc-radius", "2"],
         ["--ploc-top-split", "0"],
+        ["--reinsert", "0"],
         ["--spatial-splits", "1"],
     ] {
         for cmd in ["trace", "render"] {
