@@ -156,11 +156,9 @@ fn ploc_top_split_reaches_the_builder() {
     }
 }
 
-/// `--reinsert` reaches the builder: the JSON reports it, on the clutter room (where it
-/// moves subtrees) 0 builds another tree than the default, and values outside 0 to 1
-/// are refused with a message.
-#[test]
-fn reinsert_reaches_the_builder() {
+/// The library's clutter room (large walls over small triangles) written as an OBJ file
+/// `name`; returns the mesh and the file's path.
+fn room_file(name: &str) -> (oabvh::Mesh, String) {
     let mesh = oabvh::mesh::clutter_room(3000, 21);
     let mut obj: String = mesh
         .positions
@@ -170,9 +168,17 @@ fn reinsert_reaches_the_builder() {
     for t in &mesh.triangles {
         obj += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
     }
-    let room = tmp("reinsert-room.obj");
+    let room = tmp(name);
     std::fs::write(&room, obj).unwrap();
-    let t = room.to_str().unwrap().to_string();
+    (mesh, room.to_str().unwrap().to_string())
+}
+
+/// `--reinsert` reaches the builder: the JSON reports it, on the clutter room (where it
+/// moves subtrees) 0 builds another tree than the default, and values outside 0 to 1
+/// are refused with a message.
+#[test]
+fn reinsert_reaches_the_builder() {
+    let (_, t) = room_file("reinsert-room.obj");
     let built = |extra: &[&str]| {
         let v = build_json(&t, extra);
         (
@@ -202,18 +208,7 @@ fn reinsert_reaches_the_builder() {
 #[test]
 fn sbvh_cuts_within_its_budget_and_traces_exactly() {
     // The library's clutter room, where large walls over small triangles get cut.
-    let mesh = oabvh::mesh::clutter_room(3000, 21);
-    let mut obj: String = mesh
-        .positions
-        .iter()
-        .map(|p| format!("v {} {} {}\n", p.x, p.y, p.z))
-        .collect();
-    for t in &mesh.triangles {
-        obj += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
-    }
-    let room = tmp("room.obj");
-    std::fs::write(&room, obj).unwrap();
-    let t = room.to_str().unwrap().to_string();
+    let (mesh, t) = room_file("room.obj");
     let n = mesh.len() as u64;
     let refs = |extra: &[&str]| {
         let mut args = vec!["--builder", "sbvh"];

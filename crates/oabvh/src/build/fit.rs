@@ -231,17 +231,9 @@ impl Fitter for ObbFitter {
     type Hull = Obb;
 
     fn leaf_shape(&self, tri: &[Vec3; 3]) -> FrameExtents {
+        // The empty shape's infinities give way to the corners' extents exactly.
         let mut s = FrameExtents::default();
-        for a in 0..3 {
-            let [fx, fy, fz] = &self.soa[a];
-            for k in 0..K {
-                let d0 = fx[k] * tri[0].x + fy[k] * tri[0].y + fz[k] * tri[0].z;
-                let d1 = fx[k] * tri[1].x + fy[k] * tri[1].y + fz[k] * tri[1].z;
-                let d2 = fx[k] * tri[2].x + fy[k] * tri[2].y + fz[k] * tri[2].z;
-                s.lo[a][k] = fmin(fmin(d0, d1), d2);
-                s.hi[a][k] = fmax(fmax(d0, d1), d2);
-            }
-        }
+        self.grow(&mut s, tri);
         s
     }
 
