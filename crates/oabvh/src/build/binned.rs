@@ -36,6 +36,15 @@ impl Bounds {
     }
 
     /// Half the surface area (0 when empty), the unit of [`Choice::cost`].
+    /// The box of both.
+    #[inline(always)]
+    pub fn union(&self, o: &Bounds) -> Bounds {
+        Bounds {
+            lo: self.lo.min(o.lo),
+            hi: self.hi.max(o.hi),
+        }
+    }
+
     #[inline(always)]
     pub fn half_area(&self) -> f32 {
         let e = (self.hi - self.lo).max(Vec3A::ZERO);

@@ -6,36 +6,13 @@
 //! whole sets. PLOC runs it over the top of its tree, the part its top split builds
 //! (see [`super::top_split`]), whose leaves are the clusters.
 
+use super::binned::Bounds;
 use super::fit::{Child, Fitter};
-use glam::{Vec3, Vec3A};
+use glam::Vec3;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 const NONE: u32 = u32::MAX;
-
-/// An axis aligned box.
-#[derive(Clone, Copy)]
-pub(crate) struct Box3 {
-    /// Smallest corner.
-    pub lo: Vec3A,
-    /// Largest corner.
-    pub hi: Vec3A,
-}
-
-impl Box3 {
-    #[inline(always)]
-    fn union(&self, o: &Box3) -> Box3 {
-        Box3 {
-            lo: self.lo.min(o.lo),
-            hi: self.hi.max(o.hi),
-        }
-    }
-    #[inline(always)]
-    fn area(&self) -> f32 {
-        let e = (self.hi - self.lo).max(Vec3A::ZERO);
-        e.x * e.y + e.y * e.z + e.z * e.x
-    }
-}
 
 /// A search entry: its lower bound, node and induced cost (min-heap by bound).
 struct Entry(f32, u32, f32);
@@ -57,11 +34,13 @@ impl Ord for Entry {
     }
 }
 
+/// The tree as reinsertion edits it: leaves `0..n`, inner node `n + k` with
+/// `children[k]`, every node's parent (`NONE` for the root) and axis aligned box.
 struct Topo {
     n: usize,
     children: Vec<[u32; 2]>,
     parent: Vec<u32>,
-    boxes: Vec<Box3>,
+    boxes: Vec<Bounds>,
     root: u32,
 }
 
@@ -93,27 +72,29 @@ impl Topo {
         self.parent[new as usize] = p;
     }
 
-    /// Takes subtree `x` out and puts it back where it adds the least area.
+    /// Takes subtree `x` (below the root's children) out and puts it back where it adds
+    /// the least area; returns the area saved (0 where the old place is the best, up to
+    /// rounding).
     fn reinsert(&mut self, x: u32, heap: &mut BinaryHeap<Entry>) -> f32 {
         let p = self.parent[x as usize];
         let g = self.parent[p as usize];
         let [a, b] = self.children[p as usize - self.n];
         let s = if a == x { b } else { a };
         // Out: the sibling takes the parent's place.
-        let mut gain = self.boxes[p as usize].area();
+        let mut gain = self.boxes[p as usize].half_area();
         self.replace_child(g, p, s);
         let mut up = g;
         while up != NONE {
-            let old = self.boxes[up as usize].area();
+            let old = self.boxes[up as usize].half_area();
             let [a, b] = self.children[up as usize - self.n];
             self.boxes[up as usize] = self.boxes[a as usize].union(&self.boxes[b as usize]);
-            gain += old - self.boxes[up as usize].area();
+            gain += old - self.boxes[up as usize].half_area();
             up = self.parent[up as usize];
         }
         // Search: inserting beside node y costs area(y ∪ x) plus the growth of y's
         // ancestors (induced).
         let bx = self.boxes[x as usize];
-        let ax = bx.area();
+        let ax = bx.half_area();
         let (mut best, mut best_at) = (f32::INFINITY, s);
         heap.clear();
         heap.push(Entry(ax, self.root, 0.0));
@@ -121,14 +102,14 @@ impl Topo {
             if bound >= best {
                 break;
             }
-            let merged = self.boxes[y as usize].union(&bx).area();
+            let merged = self.boxes[y as usize].union(&bx).half_area();
             let c = induced + merged;
             if c < best {
                 best = c;
                 best_at = y;
             }
             if let Some(k) = self.kids(y) {
-                let ind = induced + merged - self.boxes[y as usize].area();
+                let ind = induced + merged - self.boxes[y as usize].half_area();
                 if ind + ax < best {
                     for c in k {
                         heap.push(Entry(ind + ax, c, ind));
@@ -157,15 +138,18 @@ const BATCH: usize = 1024;
 const MIN_BATCH_GAIN: f64 = 1e-4;
 /// Moves that saved less than this fraction of the cost in all are dropped, and the tree
 /// kept as it was: renumbering it and fitting its hulls again would cost more build time
-/// than they save (on dragon and the bunny they save about 1 %).
+/// than they save (on dragon and the bunny they would save 0.3–0.5 %).
 const MIN_TOTAL_GAIN: f64 = 0.02;
 
 /// What reinsertion reads of a tree's leaves (numbered `0..len`).
 pub(crate) trait Leaves<F: Fitter>: Sync {
+    /// How many leaves.
     fn len(&self) -> usize;
     /// Leaf `i`'s axis aligned box.
-    fn bounds(&self, i: usize) -> Box3;
+    fn bounds(&self, i: usize) -> Bounds;
+    /// Leaf `i`'s shape (the fitter's, over all its triangles).
     fn shape(&self, i: usize) -> F::Shape;
+    /// Leaf `i`'s hull.
     fn hull(&self, i: usize) -> F::Hull;
     /// Its triangle where the leaf is one (the oriented fitter may align a parent to it).
     fn tri(&self, i: usize) -> Option<&[Vec3; 3]>;
@@ -182,7 +166,9 @@ pub(crate) struct Tree<'a, H> {
 /// Lowers `tree`'s SAH cost by reinserting the `fraction` of its nodes whose parents'
 /// boxes their siblings leave the most unexplained, then fits again the hulls of the
 /// nodes whose subtrees changed. Inner nodes are renumbered in post order (depth first,
-/// left before right), still each after its children; returns the root's new id.
+/// left before right), still each after its children; returns the root's new id. Where
+/// the moves save too little ([`MIN_TOTAL_GAIN`], or half of it in the first batch) the
+/// tree is left as it was.
 pub(crate) fn optimize<F: Fitter, L: Leaves<F>>(
     f: &F,
     leaves: &L,
@@ -201,7 +187,7 @@ pub(crate) fn optimize<F: Fitter, L: Leaves<F>>(
             parent[k as usize] = (n + i) as u32;
         }
     }
-    let mut boxes: Vec<Box3> = (0..n).into_par_iter().map(|i| leaves.bounds(i)).collect();
+    let mut boxes: Vec<Bounds> = (0..n).into_par_iter().map(|i| leaves.bounds(i)).collect();
     boxes.reserve(n - 1);
     for c in tree.children.iter() {
         let b = boxes[c[0] as usize].union(&boxes[c[1] as usize]);
@@ -225,8 +211,11 @@ pub(crate) fn optimize<F: Fitter, L: Leaves<F>>(
             if topo.parent[n + i] == NONE {
                 return [(f32::NEG_INFINITY, a), (f32::NEG_INFINITY, b)];
             }
-            let (aa, ab) = (topo.boxes[a as usize].area(), topo.boxes[b as usize].area());
-            let ap = topo.boxes[n + i].area();
+            let (aa, ab) = (
+                topo.boxes[a as usize].half_area(),
+                topo.boxes[b as usize].half_area(),
+            );
+            let ap = topo.boxes[n + i].half_area();
             [(ap - ab, a), (ap - aa, b)]
         })
         .collect_into_vec(&mut pairs);
@@ -243,7 +232,7 @@ pub(crate) fn optimize<F: Fitter, L: Leaves<F>>(
     cand[..first].sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
     // The tree's cost by its boxes (Σ inner areas), and what each batch of moves saved:
     // once a batch saves less than [`MIN_BATCH_GAIN`] of it, the rest would save less.
-    let start: f64 = topo.boxes[n..].iter().map(|b| b.area() as f64).sum();
+    let start: f64 = topo.boxes[n..].iter().map(|b| b.half_area() as f64).sum();
     let mut cost = start;
     let mut heap = BinaryHeap::new();
     let mut done = 0;
@@ -427,6 +416,7 @@ mod tests {
     use super::*;
     use crate::build::fit::{AabbFitter, ObbFitter};
     use crate::rng::Rng;
+    use glam::Vec3A;
 
     struct Tris<'a, F: Fitter>(&'a F, Vec<[Vec3; 3]>);
 
@@ -434,9 +424,9 @@ mod tests {
         fn len(&self) -> usize {
             self.1.len()
         }
-        fn bounds(&self, i: usize) -> Box3 {
+        fn bounds(&self, i: usize) -> Bounds {
             let [a, b, c] = self.1[i].map(Vec3A::from);
-            Box3 {
+            Bounds {
                 lo: a.min(b).min(c),
                 hi: a.max(b).max(c),
             }
@@ -464,7 +454,7 @@ mod tests {
         let n = l.len();
         let mut shapes: Vec<Option<F::Shape>> = (0..n).map(|i| Some(l.shape(i))).collect();
         let mut hulls = Vec::new();
-        let mut boxes: Vec<Box3> = (0..n).map(|i| l.bounds(i)).collect();
+        let mut boxes: Vec<Bounds> = (0..n).map(|i| l.bounds(i)).collect();
         let mut cost = 0.0;
         for (k, &[a, b]) in children.iter().enumerate() {
             assert!(
@@ -496,7 +486,7 @@ mod tests {
             hulls.push(h);
             shapes.push(Some(s));
             let bx = boxes[a as usize].union(&boxes[b as usize]);
-            cost += bx.area() as f64;
+            cost += bx.half_area() as f64;
             boxes.push(bx);
         }
         assert_eq!(root as usize, n + children.len() - 1);

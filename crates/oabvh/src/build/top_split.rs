@@ -115,8 +115,8 @@ impl<F: Fitter> reinsert::Leaves<F> for Clusters<'_, F> {
     fn len(&self) -> usize {
         self.items.len()
     }
-    fn bounds(&self, i: usize) -> reinsert::Box3 {
-        reinsert::Box3 {
+    fn bounds(&self, i: usize) -> binned::Bounds {
+        binned::Bounds {
             lo: self.items[i].lo,
             hi: self.items[i].hi,
         }
