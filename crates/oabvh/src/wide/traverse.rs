@@ -502,6 +502,22 @@ fn descend<S: WideStack, const ROTATE: bool, const AVX: bool>(
     Some(order[k - 1].2)
 }
 
+/// [`Local::row_bytes`] for a ray with 1/direction `inv`: from the signs' bit mask by
+/// integer arithmetic. Indexing `inv` per axis in a mapped array, as before, took 41
+/// more instructions per ray (callgrind, sponza's diffuse rays: 3.4 % of them; no change
+/// in time measurable).
+#[inline(always)]
+fn row_bytes(inv: Vec3A) -> [[usize; 2]; 3] {
+    const ROW: usize = std::mem::size_of::<[[f32; 4]; GROUPS]>();
+    let positive = inv.cmpgt(Vec3A::ZERO).bitmask() as usize;
+    let rows = |a: usize| {
+        let p = (positive >> a) & 1;
+        // Entering by the lower plane (row a) where the direction is positive.
+        [(a + 3 * (1 - p)) * ROW, (a + 3 * p) * ROW]
+    };
+    [rows(0), rows(1), rows(2)]
+}
+
 /// One ray's traversal with stack `S` and slab padding `pad`
 /// ([`PreparedRay::padded_for`]'s); `None` if `S` filled up (nothing is counted then).
 #[inline(always)]
@@ -534,10 +550,7 @@ fn traverse<
         d_splat: [d.x, d.y, d.z].map(Vec3A::splat),
         pad,
         tmin: ray.tmin,
-        row_bytes: [0, 1, 2].map(|a| {
-            let rows = if inv[a] > 0.0 { [a, a + 3] } else { [a + 3, a] };
-            rows.map(|r| r * std::mem::size_of::<[[f32; 4]; GROUPS]>())
-        }),
+        row_bytes: row_bytes(inv),
         c_entry: Vec3A::select(inv.cmpgt(Vec3A::ZERO), c_lo, c_hi),
         c_exit: Vec3A::select(inv.cmpgt(Vec3A::ZERO), c_hi, c_lo),
     };
