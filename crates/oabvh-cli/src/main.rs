@@ -6,7 +6,7 @@ mod render;
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use oabvh::traverse::{Counters, TraceOptions};
-use oabvh::{build, BuildOptions, Builder, Bvh, HullKind, Mesh};
+use oabvh::{build, BuildOptions, Builder, Bvh, ClusterBy, HullKind, Mesh};
 use rayon::prelude::*;
 use serde_json::json;
 use std::io::Write;
@@ -128,6 +128,11 @@ pub(crate) struct Tuning {
     #[arg(long, default_value_t = BuildOptions::default().reinsert,
           value_parser = parse_fraction)]
     pub(crate) reinsert: f32,
+    /// PLOC and reference: pair clusters by their merged hull (hull) or by merged axis
+    /// aligned boxes, fitting the hulls afterwards (aabb: faster oriented builds; README,
+    /// How it works)
+    #[arg(long, default_value = "hull")]
+    pub(crate) ploc_cluster: ClusterBy,
     /// SBVH: at most how many more pieces, as a fraction of the triangle count (0 to 4),
     /// spatial splits may cut triangles into (README, How it works)
     #[arg(long, default_value_t = BuildOptions::default().spatial_splits,
@@ -163,6 +168,7 @@ impl Tuning {
             ploc_radius: self.ploc_radius as usize,
             ploc_top_split: self.ploc_top_split,
             reinsert: self.reinsert,
+            ploc_cluster: self.ploc_cluster,
             spatial_splits: self.spatial_splits,
             ..opts
         }
@@ -198,8 +204,8 @@ struct TraceArgs {
     tuning: Tuning,
     /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
     /// how it was built, so --builder, --hull, --ploc-radius, --ploc-top-split,
-    /// --reinsert and --spatial-splits are refused beside it)
-    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "reinsert", "spatial_splits"])]
+    /// --reinsert, --ploc-cluster and --spatial-splits are refused beside it)
+    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "reinsert", "ploc_cluster", "spatial_splits"])]
     bvh: Option<PathBuf>,
     /// Write hits here instead of stdout
     #[arg(short = 'o', long = "output")]
@@ -297,6 +303,7 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
             "ploc_radius": a.tuning.ploc_radius,
             "ploc_top_split": decimal(a.tuning.ploc_top_split),
             "reinsert": decimal(a.tuning.reinsert),
+            "ploc_cluster": a.tuning.ploc_cluster.name(),
             "spatial_splits": decimal(a.tuning.spatial_splits),
             "threads": threads,
         });

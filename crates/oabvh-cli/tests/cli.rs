@@ -203,6 +203,28 @@ fn reinsert_reaches_the_builder() {
     }
 }
 
+/// `--ploc-cluster` reaches the builder: the JSON reports it; clustering the room by
+/// axis aligned boxes builds an oriented hierarchy over the axis aligned build's tree
+/// (the same depth, a lower SAH cost than its boxes', another than the default's), and
+/// an unknown value is refused with a message naming the choices.
+#[test]
+fn ploc_cluster_reaches_the_builder() {
+    let (_, t) = room_file("cluster-room.obj");
+    let default = build_json(&t, &[]);
+    let boxes = build_json(&t, &["--ploc-cluster", "aabb"]);
+    let aabb = build_json(&t, &["--hull", "aabb"]);
+    assert_eq!(default["ploc_cluster"], "hull");
+    assert_eq!(boxes["ploc_cluster"], "aabb");
+    assert_eq!(boxes["hull"], "obb");
+    assert_eq!(boxes["depth"], aabb["depth"]);
+    let sah = |v: &serde_json::Value| v["sah_cost"].as_f64().unwrap();
+    assert!(sah(&boxes) != sah(&default) && sah(&boxes) < sah(&aabb));
+    let out = oabvh(&["build", &t, "--ploc-cluster", "boxes"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("expected hull or aabb"), "{err}");
+}
+
 /// `--builder sbvh` cuts triangles within `--spatial-splits` (none for 0), traces
 /// exactly as brute force, and its pieces survive a saved file.
 #[test]
@@ -416,6 +438,7 @@ fn saved_hierarchy_traces_the_same() {
         ["--ploc-radius", "2"],
         ["--ploc-top-split", "0"],
         ["--reinsert", "0"],
+        ["--ploc-cluster", "aabb"],
         ["--spatial-splits", "1"],
     ] {
         for cmd in ["trace", "render"] {

@@ -1,10 +1,11 @@
 //! The default PLOC build with and without reinsertion, alternated in one process (this
 //! machine's speed drifts too much for separate runs to compare):
-//! `cargo run --release -p oabvh --example reinsert_ab -- MESH [ROUNDS]` prints the
+//! `cargo run --release -p oabvh --example reinsert_ab -- MESH [ROUNDS [A B]]` prints the
 //! SAH costs, the median ratio of build times (and its quartiles) over ROUNDS (default
 //! 7) alternated builds, and for the `primary` and `diffuse` sets at 256×256 the median
 //! ratio of tracing speeds of the two wide forms over ROUNDS passes, each timed between
-//! two passes of the other.
+//! two passes of the other. "Without" and "with" are the reinsertion fractions A and B
+//! where given (else 0 and the default).
 use oabvh::rays::standard_rays;
 use oabvh::{build, BuildOptions, Mesh, WideBvh};
 use std::time::Instant;
@@ -23,9 +24,16 @@ fn main() {
         .get(1)
         .map_or(7, |r| r.parse().expect("ROUNDS is a number"));
     let mesh = Mesh::load(path).unwrap_or_else(|e| panic!("{e}"));
-    let with = BuildOptions::default();
+    let fraction = |i: usize, or: f32| {
+        a.get(i)
+            .map_or(or, |x| x.parse().expect("A and B are fractions"))
+    };
+    let with = BuildOptions {
+        reinsert: fraction(3, BuildOptions::default().reinsert),
+        ..BuildOptions::default()
+    };
     let without = BuildOptions {
-        reinsert: 0.0,
+        reinsert: fraction(2, 0.0),
         ..with.clone()
     };
     let timed = |o: &BuildOptions| {

@@ -31,7 +31,7 @@ pub mod traverse;
 pub mod wide;
 
 pub use brute::brute_force_intersect;
-pub use build::{build, BuildError, BuildOptions, Builder};
+pub use build::{build, BuildError, BuildOptions, Builder, ClusterBy};
 pub use bvh::{Bvh, BvhStats, HullKind, Hulls, Node};
 pub use error::{InputError, Location};
 pub use geom::{Aabb, Hit, Obb, Ray};

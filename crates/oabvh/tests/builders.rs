@@ -1,7 +1,7 @@
 //! Builder options and refusals.
 
 use oabvh::mesh::{corrugated_roof, random_soup, RoofParams};
-use oabvh::{build, BuildOptions, Builder, HullKind, Mesh};
+use oabvh::{build, BuildOptions, Builder, ClusterBy, HullKind, Mesh};
 use std::sync::{Arc, Mutex};
 
 mod common;
@@ -287,5 +287,42 @@ fn reinsertion_lowers_the_cost() {
         let said = format!("sponza {hull}: SAH {a:.2} / {b:.2}, {ta:.1} / {tb:.1} tests per diffuse ray with / without reinsertion");
         assert!(ta < tb, "{said}");
         eprintln!("{said}");
+    }
+}
+
+/// Clustering by axis aligned boxes (`ClusterBy::Aabb`) builds the axis aligned build's
+/// tree node for node, with oriented hulls fitted to it: valid (each hull holds its
+/// subtree), oriented where that pays (on the roof's thin slanted strips a far lower
+/// SAH cost than the boxes'), and another tree than the default's clustering by
+/// oriented boxes; PLOC and the reference builder alike.
+#[test]
+fn clustering_by_boxes_fits_oriented_hulls_to_the_box_tree() {
+    let roof = corrugated_roof(RoofParams::default());
+    for m in [&Mesh::embedded(), &roof] {
+        for builder in [Builder::Ploc, Builder::Reference] {
+            let boxes = build(m, &BuildOptions::new(builder, HullKind::Aabb)).unwrap();
+            let by_hull = BuildOptions::new(builder, HullKind::Obb);
+            let opts = BuildOptions {
+                ploc_cluster: ClusterBy::Aabb,
+                ..by_hull.clone()
+            };
+            let mixed = build(m, &opts).unwrap();
+            mixed.validate(m).unwrap();
+            let what = format!("{} {builder}", m.name);
+            assert_eq!(mixed.hull_kind(), HullKind::Obb, "{what}");
+            assert!(mixed.nodes == boxes.nodes, "{what}: another topology");
+            assert!(
+                mixed.prim_ids == boxes.prim_ids,
+                "{what}: another leaf order"
+            );
+            let oriented = build(m, &by_hull).unwrap();
+            assert!(mixed.nodes != oriented.nodes, "{what}: the default's tree");
+            let (a, b) = (mixed.sah_cost(), boxes.sah_cost());
+            eprintln!("{what}: SAH cost {a:.2} oriented, {b:.2} boxes");
+            assert!(a < b, "{what}: {a} ≥ {b}");
+            if m.name == roof.name {
+                assert!(a < 0.5 * b, "{what}: {a} against {b}");
+            }
+        }
     }
 }

@@ -1,10 +1,11 @@
-//! BVH hits equal brute-force hits on real meshes, for every builder and hull, on 100k
-//! random rays and on the rays of the SPEC.md cameras.
+//! BVH hits equal brute-force hits on real meshes, for every builder and hull (and the
+//! oriented builds clustered by axis aligned boxes), on 100k random rays and on the rays
+//! of the SPEC.md cameras.
 
 mod common;
 use common::*;
 use oabvh::rays::{random_rays, Camera};
-use oabvh::{Builder, HullKind, Mesh};
+use oabvh::{BuildOptions, Builder, ClusterBy, HullKind, Mesh};
 
 fn rays_for(mesh: &Mesh) -> Vec<oabvh::Ray> {
     let mut rays = random_rays(mesh, 100_000, 3);
@@ -25,18 +26,39 @@ const NO_REFERENCE: [(Builder, HullKind); 8] = [
     (Builder::Lbvh, HullKind::Aabb),
 ];
 
+/// `configs`' options, then the clustering builders' oriented builds clustered by axis
+/// aligned boxes (`ClusterBy::Aabb`) where `reference` says so, else PLOC's alone.
+fn with_box_clustering(configs: &[(Builder, HullKind)], reference: bool) -> Vec<BuildOptions> {
+    let mut opts: Vec<BuildOptions> = configs
+        .iter()
+        .map(|&(b, h)| BuildOptions::new(b, h))
+        .collect();
+    let clustering: &[Builder] = if reference {
+        &[Builder::Ploc, Builder::Reference]
+    } else {
+        &[Builder::Ploc]
+    };
+    for &b in clustering {
+        opts.push(BuildOptions {
+            ploc_cluster: ClusterBy::Aabb,
+            ..BuildOptions::new(b, HullKind::Obb)
+        });
+    }
+    opts
+}
+
 #[test]
 fn teapot_all_builders() {
     let m = repo_mesh("teapot.obj");
     assert_eq!(m.len(), 992);
-    check_against_brute(&m, &rays_for(&m), &ALL_CONFIGS);
+    check_options_against_brute(&m, &rays_for(&m), &with_box_clustering(&ALL_CONFIGS, true));
 }
 
 #[test]
 fn small_bunny_all_builders() {
     let m = repo_mesh("bunny-small.obj");
     assert_eq!(m.len(), 3674);
-    check_against_brute(&m, &rays_for(&m), &ALL_CONFIGS);
+    check_options_against_brute(&m, &rays_for(&m), &with_box_clustering(&ALL_CONFIGS, true));
 }
 
 #[test]
@@ -63,7 +85,11 @@ fn curtains() {
         return;
     };
     assert_eq!(m.len(), 55_115);
-    check_against_brute(&m, &rays_for(&m), &NO_REFERENCE);
+    check_options_against_brute(
+        &m,
+        &rays_for(&m),
+        &with_box_clustering(&NO_REFERENCE, false),
+    );
 }
 
 /// The reference builder on a slice of a real architectural mesh, where thin slanted

@@ -18,7 +18,7 @@ mod top_down;
 mod top_split;
 mod tree;
 
-pub use options::{BuildOptions, Builder, Progress};
+pub use options::{BuildOptions, Builder, ClusterBy, Progress};
 
 use crate::bvh::{Bvh, HullKind, Hulls};
 use crate::mesh::Mesh;
@@ -82,6 +82,19 @@ pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, BuildError> {
         .collect_into_vec(&mut tris);
     Ok(match opts.hull {
         HullKind::Aabb => run(&AabbFitter, &tris, opts, Hulls::Aabb),
+        HullKind::Obb
+            if opts.ploc_cluster == ClusterBy::Aabb
+                && matches!(opts.builder, Builder::Ploc | Builder::Reference) =>
+        {
+            // Clustered by axis aligned boxes, then every hull fitted as an oriented box.
+            let tree = match opts.builder {
+                Builder::Reference => reference::build(&AabbFitter, &tris, opts),
+                _ => ploc::build(&AabbFitter, &tris, opts),
+            };
+            let oriented = tree.refit(&ObbFitter::new(opts.obb_keep_aabb_ratio), &tris);
+            opts.report(1.0);
+            oriented.flatten(&tris, None, Hulls::Obb)
+        }
         HullKind::Obb => run(
             &ObbFitter::new(opts.obb_keep_aabb_ratio),
             &tris,

@@ -66,6 +66,46 @@ impl FromStr for Builder {
     }
 }
 
+/// What the clustering builders (PLOC, the reference) compare when a cluster picks its
+/// partner ([`BuildOptions::ploc_cluster`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ClusterBy {
+    /// The merged hull of the kind being built (the default): an oriented build pairs
+    /// clusters by the area of their merged oriented boxes.
+    #[default]
+    Hull,
+    /// The merged axis aligned boxes; the hulls are then fitted to that tree, each to its
+    /// node's whole set (for axis aligned builds the same as [`ClusterBy::Hull`]).
+    Aabb,
+}
+
+impl ClusterBy {
+    /// The name `--ploc-cluster` takes and the JSON reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            ClusterBy::Hull => "hull",
+            ClusterBy::Aabb => "aabb",
+        }
+    }
+}
+
+impl fmt::Display for ClusterBy {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ClusterBy {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "hull" => Ok(ClusterBy::Hull),
+            "aabb" => Ok(ClusterBy::Aabb),
+            _ => Err(format!("unknown clustering '{s}' (expected hull or aabb)")),
+        }
+    }
+}
+
 /// The default [`BuildOptions::ploc_top_split`].
 const TOP_DEFAULT: f32 = 0.25;
 
@@ -102,6 +142,13 @@ pub struct BuildOptions {
     /// hierarchy from 70.2 to 61.2 and sibenik's from 48.9 to 45.2 (README, What each
     /// lever did).
     pub reinsert: f32,
+    /// PLOC and the reference builder: what a cluster's partner is chosen by. The
+    /// default, [`ClusterBy::Hull`], pairs oriented builds by their merged oriented
+    /// boxes; [`ClusterBy::Aabb`] clusters by axis aligned boxes and fits the oriented
+    /// hulls to that tree afterwards: 0.65–0.76× the default's build time on the shared
+    /// meshes at the same SAH cost within 0.7 %, traced 0.96–1.05× as fast there, but the
+    /// corrugated roof's rays only 0.80–0.92× as fast (README, What each lever did).
+    pub ploc_cluster: ClusterBy,
     /// SBVH: spatial splits may add at most this fraction of the triangle count as pieces
     /// of cut triangles (at most 4; 0 makes it a plain binned SAH build). The default,
     /// 0.3, needs 3–7 % fewer node and triangle tests per diffuse ray than 0.1 on the
@@ -125,6 +172,7 @@ impl Default for BuildOptions {
             ploc_top_split: TOP_DEFAULT,
             spatial_splits: SPATIAL_DEFAULT,
             reinsert: REINSERT_DEFAULT,
+            ploc_cluster: ClusterBy::Hull,
             obb_keep_aabb_ratio: 0.9,
             reference_max_triangles: 20_000,
             progress: None,
@@ -141,6 +189,7 @@ impl fmt::Debug for BuildOptions {
             .field("ploc_top_split", &self.ploc_top_split)
             .field("spatial_splits", &self.spatial_splits)
             .field("reinsert", &self.reinsert)
+            .field("ploc_cluster", &self.ploc_cluster)
             .field("obb_keep_aabb_ratio", &self.obb_keep_aabb_ratio)
             .field("reference_max_triangles", &self.reference_max_triangles)
             .finish_non_exhaustive()

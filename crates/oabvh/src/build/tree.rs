@@ -214,3 +214,122 @@ pub(crate) fn finish<H: Hull>(
         pieces,
     }
 }
+
+/// Hulls written by id from the tasks of [`BuildTree::refit`]: each id belongs to one
+/// subtree, so no two tasks write the same slot or read one another's.
+struct HullSlots<H>(*mut H);
+// SAFETY: the pointer is only used as described above, for `H: Send`.
+unsafe impl<H: Send> Sync for HullSlots<H> {}
+
+impl<H: Hull + Send + Sync> BuildTree<H> {
+    /// The same topology with every hull fitted by `f`: leaves to their triangles,
+    /// inner nodes to their whole sets (from the children's shapes, bottom-up), in
+    /// parallel over large subtrees; only the shapes of the nodes on each task's path
+    /// are held at once. The tree must be one the builders made (each id below one
+    /// parent, reached once from the root).
+    pub(crate) fn refit<F: super::fit::Fitter>(
+        &self,
+        f: &F,
+        tris: &[[Vec3; 3]],
+    ) -> BuildTree<F::Hull> {
+        let mut hulls: Vec<F::Hull> = par_filled(2 * self.n - 1, F::Hull::default());
+        let sizes = self.sizes();
+        let out = HullSlots(hulls.as_mut_ptr());
+        self.refit_from(f, tris, &sizes, &out, self.root);
+        BuildTree {
+            n: self.n,
+            children: self.children.clone(),
+            hulls,
+            root: self.root,
+            children_first: self.children_first,
+        }
+    }
+
+    /// [`BuildTree::refit`] of the subtree at `id`; returns its shape.
+    fn refit_from<F: super::fit::Fitter>(
+        &self,
+        f: &F,
+        tris: &[[Vec3; 3]],
+        sizes: &[u32],
+        out: &HullSlots<F::Hull>,
+        id: u32,
+    ) -> F::Shape {
+        use super::fit::Child;
+        let n = self.n as u32;
+        let write = |i: u32, h: F::Hull| {
+            debug_assert!((i as usize) < 2 * self.n - 1);
+            // SAFETY: `i` is an id of this subtree, written once, here (see `HullSlots`),
+            // and inside the vector of 2n − 1 hulls.
+            unsafe { *out.0.add(i as usize) = h };
+        };
+        if id < n {
+            let tri = &tris[id as usize];
+            write(id, f.leaf_hull(tri));
+            return f.leaf_shape(tri);
+        }
+        let [a, b] = self.children[(id - n) as usize];
+        let (sa, sb) = if sizes[id as usize] > PARALLEL_NODES {
+            rayon::join(
+                || self.refit_from(f, tris, sizes, out, a),
+                || self.refit_from(f, tris, sizes, out, b),
+            )
+        } else {
+            (
+                self.refit_from(f, tris, sizes, out, a),
+                self.refit_from(f, tris, sizes, out, b),
+            )
+        };
+        let merged = f.merge(&sa, &sb);
+        let child = |c: u32| Child {
+            // SAFETY: the child's hull was written by its subtree's call above, which has
+            // returned; nothing writes it again.
+            hull: unsafe { &*out.0.add(c as usize) },
+            tri: (c < n).then(|| &tris[c as usize]),
+        };
+        let h = f.parent_hull(&merged, child(a), child(b));
+        write(id, h);
+        merged
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::fit::{AabbFitter, Fitter, ObbFitter};
+    use super::super::{ploc, BuildOptions};
+    use super::*;
+    use crate::mesh::{corrugated_roof, random_soup, Mesh, RoofParams};
+
+    fn triangles(m: &Mesh) -> Vec<[Vec3; 3]> {
+        (0..m.len()).map(|i| m.triangle(i)).collect()
+    }
+
+    /// Refitting a PLOC tree with its own fitter gives back every hull the build made,
+    /// bit for bit (the clustering, the top split and reinsertion all fit each node to
+    /// its whole set, as the refit does), on meshes large enough for the parallel
+    /// subtrees; so a refit with another fitter fits each node to its whole set too.
+    #[test]
+    fn refit_with_the_builders_fitter_reproduces_its_hulls() {
+        fn check<F: Fitter>(f: &F, tris: &[[Vec3; 3]], what: &str)
+        where
+            F::Hull: PartialEq + std::fmt::Debug,
+        {
+            let tree = ploc::build(f, tris, &BuildOptions::default());
+            let again = tree.refit(f, tris);
+            assert_eq!(again.children, tree.children, "{what}");
+            assert_eq!(again.root, tree.root, "{what}");
+            let differ = (0..tree.hulls.len())
+                .filter(|&i| again.hulls[i] != tree.hulls[i])
+                .count();
+            assert_eq!(differ, 0, "{what}: {differ} hulls differ");
+        }
+        for (name, mesh) in [
+            ("teapot", Mesh::embedded()),
+            ("soup", random_soup(40_000, 3, 10.0, 0.5)),
+            ("roof", corrugated_roof(RoofParams::default())),
+        ] {
+            let tris = triangles(&mesh);
+            check(&AabbFitter, &tris, &format!("{name}, boxes"));
+            check(&ObbFitter::new(0.9), &tris, &format!("{name}, oriented"));
+        }
+    }
+}

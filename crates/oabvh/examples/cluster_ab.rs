@@ -1,0 +1,81 @@
+//! The default OBB build (clustering by merged oriented boxes) against clustering by
+//! axis aligned boxes with the oriented hulls fitted afterwards
+//! ([`ClusterBy::Aabb`](oabvh::ClusterBy::Aabb)), alternated in one process:
+//! `cargo run --release -p oabvh --example cluster_ab -- MESH|roof [ROUNDS]` prints both
+//! SAH costs, the median ratio of build times over ROUNDS (default 7) alternated builds,
+//! and for the `primary` and `diffuse` sets at 256×256 the median ratio (and quartiles)
+//! of tracing speeds of the two wide forms, each pass timed between two of the other.
+//! `roof` is the library's corrugated roof.
+use oabvh::rays::standard_rays;
+use oabvh::{build, BuildOptions, ClusterBy, Mesh, WideBvh};
+use std::time::Instant;
+
+/// The median and quartiles of `v`.
+fn quartiles(mut v: Vec<f64>) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    (v[n / 2], v[n / 4], v[(3 * n) / 4])
+}
+
+fn main() {
+    let a: Vec<String> = std::env::args().skip(1).collect();
+    let path = a.first().expect("usage: cluster_ab MESH|roof [ROUNDS]");
+    let rounds: usize = a
+        .get(1)
+        .map_or(7, |r| r.parse().expect("ROUNDS is a number"));
+    let mesh = if path == "roof" {
+        oabvh::mesh::corrugated_roof(Default::default())
+    } else {
+        Mesh::load(path).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let by_hull = BuildOptions::default();
+    let by_aabb = BuildOptions {
+        ploc_cluster: ClusterBy::Aabb,
+        ..by_hull.clone()
+    };
+    let timed = |o: &BuildOptions| {
+        let t = Instant::now();
+        let b = build(&mesh, o).unwrap();
+        (t.elapsed().as_secs_f64(), b)
+    };
+    let mut ratios = Vec::new();
+    let (mut b0, mut b1) = (None, None);
+    for _ in 0..rounds {
+        let (t0, x0) = timed(&by_hull);
+        let (t1, x1) = timed(&by_aabb);
+        ratios.push(t1 / t0);
+        (b0, b1) = (Some(x0), Some(x1));
+    }
+    let (b0, b1) = (b0.unwrap(), b1.unwrap());
+    let (m, q1, q3) = quartiles(ratios);
+    let (w0, w1) = (
+        WideBvh::new(&b0, &Default::default()).unwrap(),
+        WideBvh::new(&b1, &Default::default()).unwrap(),
+    );
+    println!(
+        "{path}: SAH cost {:.2} by hull, {:.2} by aabb; build time aabb / hull {m:.3} (quartiles {q1:.3}–{q3:.3}); wide forms rotated: {} / {}",
+        b0.sah_cost(),
+        b1.sah_cost(),
+        w0.rotated(),
+        w1.rotated()
+    );
+    for set in ["primary", "diffuse"] {
+        let rays = standard_rays(set, &mesh, &b0, 256).unwrap();
+        let pass = |w: &WideBvh| {
+            let t = Instant::now();
+            let hits = rays.iter().filter(|r| w.intersect(r).is_some()).count();
+            std::hint::black_box(hits);
+            t.elapsed().as_secs_f64()
+        };
+        let speed: Vec<f64> = (0..rounds)
+            .map(|_| {
+                let before = pass(&w0);
+                let t = pass(&w1);
+                let after = pass(&w0);
+                (before + after) / (2.0 * t)
+            })
+            .collect();
+        let (m, q1, q3) = quartiles(speed);
+        println!("  {set}: speed aabb / hull {m:.3} (quartiles {q1:.3}–{q3:.3})");
+    }
+}
