@@ -3,14 +3,15 @@
 //! `cargo run --release -- [--res N] [--builds B] [--chart FILE.png] MESH…` (in
 //! `bench/peers`; see its README for the packages it needs). For each mesh: the SPEC.md
 //! ray sets (`primary`, `inside`, `diffuse`) at N×N; every tracer builds B times (all
-//! threads, timed, the median reported; default 3) and traces every
+//! threads, timed, the median reported; default 3; in B rounds, each building every
+//! tracer once) and traces every
 //! ray closest-hit on one thread (timed: the fastest pass of five rounds, each round timing
 //! every tracer in turn, so the machine's drift reaches them alike); every
 //! tracer's hits are checked against oabvh's, which equal brute force exactly. One
 //! Markdown table on stdout, and a bar chart of the `diffuse` rates as PNG.
 
 use oabvh::rays::{standard_rays, RAY_SETS};
-use oabvh::{build, BuildOptions, Builder, HullKind, Mesh, Ray};
+use oabvh::{build, BuildOptions, Builder, ClusterBy, HullKind, Mesh, Ray};
 use std::time::{Duration, Instant};
 
 /// A built tracer: answers closest-hit queries as (triangle, t).
@@ -365,6 +366,18 @@ fn main() {
                 Box::new(Oabvh(oabvh::WideBvh::from_bvh(&bvh).unwrap()))
             })
         };
+        // The default with its clustering by axis aligned boxes, the hulls fitted after.
+        let by_boxes = || -> Make {
+            let m = &mesh;
+            Box::new(move || {
+                let opts = BuildOptions {
+                    ploc_cluster: ClusterBy::Aabb,
+                    ..BuildOptions::default()
+                };
+                let bvh = build(m, &opts).unwrap();
+                Box::new(Oabvh(oabvh::WideBvh::from_bvh(&bvh).unwrap()))
+            })
+        };
         let emb = |q: embree3::BuildQuality| -> Make {
             let (m, d) = (&mesh, &device);
             Box::new(move || Box::new(embree(d, m, q)))
@@ -391,6 +404,7 @@ fn main() {
                 "oabvh ploc+obb t0",
                 oab(Builder::Ploc, HullKind::Obb, r, 0.0),
             ),
+            ("oabvh ploc+obb by aabb", by_boxes()),
             (
                 "oabvh ploc+aabb",
                 oab(Builder::Ploc, HullKind::Aabb, r, top),
@@ -431,22 +445,26 @@ fn main() {
                 obv(true, obvhs::BvhBuildParams::medium_build()),
             ),
         ];
-        // Every tracer is built and checked first, then timed in rounds (see ROUNDS).
-        let mut built = Vec::new();
-        for (label, make) in tracers {
-            if only.as_ref().is_some_and(|o| !label.contains(o.as_str())) {
-                continue;
-            }
-            // The median of several builds: one build's time swings by tens of per cent
-            // here, the first in a process most (its pages are new).
-            let mut times = Vec::with_capacity(builds);
-            let mut tracer = None;
-            for _ in 0..builds {
-                drop(tracer.take());
+        // Every tracer is built and checked first, then timed in rounds (see ROUNDS). The
+        // builds too go in rounds, each building every tracer once, so that this
+        // machine's drift (a build's time swings by tens of per cent here, the first in a
+        // process most, its pages new) reaches them alike; each tracer's median counts.
+        let chosen: Vec<(&str, Make)> = tracers
+            .into_iter()
+            .filter(|(label, _)| only.as_ref().is_none_or(|o| label.contains(o.as_str())))
+            .collect();
+        let mut times = vec![Vec::with_capacity(builds); chosen.len()];
+        let mut made: Vec<Option<Box<dyn Tracer>>> = chosen.iter().map(|_| None).collect();
+        for _ in 0..builds {
+            for (i, (_, make)) in chosen.iter().enumerate() {
+                drop(made[i].take());
                 let t = Instant::now();
-                tracer = Some(make());
-                times.push(t.elapsed().as_secs_f64() * 1e3);
+                made[i] = Some(make());
+                times[i].push(t.elapsed().as_secs_f64() * 1e3);
             }
+        }
+        let mut built = Vec::new();
+        for (((label, _), mut times), tracer) in chosen.into_iter().zip(times).zip(made) {
             times.sort_by(f64::total_cmp);
             let build_ms = times[times.len() / 2];
             let tracer = tracer.expect("at least one build");
