@@ -6,16 +6,10 @@
 //! and for the `primary` and `diffuse` sets at 256×256 the median ratio (and quartiles)
 //! of tracing speeds of the two wide forms, each pass timed between two of the other.
 //! `roof` is the library's corrugated roof.
+mod common;
 use oabvh::rays::standard_rays;
 use oabvh::{build, BuildOptions, ClusterBy, Mesh, WideBvh};
 use std::time::Instant;
-
-/// The median and quartiles of `v`.
-fn quartiles(mut v: Vec<f64>) -> (f64, f64, f64) {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    (v[n / 2], v[n / 4], v[(3 * n) / 4])
-}
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -47,7 +41,7 @@ fn main() {
         (b0, b1) = (Some(x0), Some(x1));
     }
     let (b0, b1) = (b0.unwrap(), b1.unwrap());
-    let (m, q1, q3) = quartiles(ratios);
+    let (m, q1, q3) = common::quartiles(ratios);
     let (w0, w1) = (
         WideBvh::new(&b0, &Default::default()).unwrap(),
         WideBvh::new(&b1, &Default::default()).unwrap(),
@@ -61,21 +55,7 @@ fn main() {
     );
     for set in ["primary", "diffuse"] {
         let rays = standard_rays(set, &mesh, &b0, 256).unwrap();
-        let pass = |w: &WideBvh| {
-            let t = Instant::now();
-            let hits = rays.iter().filter(|r| w.intersect(r).is_some()).count();
-            std::hint::black_box(hits);
-            t.elapsed().as_secs_f64()
-        };
-        let speed: Vec<f64> = (0..rounds)
-            .map(|_| {
-                let before = pass(&w0);
-                let t = pass(&w1);
-                let after = pass(&w0);
-                (before + after) / (2.0 * t)
-            })
-            .collect();
-        let (m, q1, q3) = quartiles(speed);
+        let (m, q1, q3) = common::speed_ratio(&w0, &w1, &rays, rounds);
         println!("  {set}: speed aabb / hull {m:.3} (quartiles {q1:.3}–{q3:.3})");
     }
 }

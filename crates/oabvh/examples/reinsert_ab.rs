@@ -6,16 +6,10 @@
 //! ratio of tracing speeds of the two wide forms over ROUNDS passes, each timed between
 //! two passes of the other. "Without" and "with" are the reinsertion fractions A and B
 //! where given (else 0 and the default).
+mod common;
 use oabvh::rays::standard_rays;
 use oabvh::{build, BuildOptions, Mesh, WideBvh};
 use std::time::Instant;
-
-/// The median and quartiles of `v`.
-fn quartiles(mut v: Vec<f64>) -> (f64, f64, f64) {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    (v[n / 2], v[n / 4], v[(3 * n) / 4])
-}
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -50,7 +44,7 @@ fn main() {
         (b0, b1) = (Some(x0), Some(x1));
     }
     let (b0, b1) = (b0.unwrap(), b1.unwrap());
-    let (m, q1, q3) = quartiles(ratios);
+    let (m, q1, q3) = common::quartiles(ratios);
     println!(
         "{path}: SAH cost {:.2} without, {:.2} with reinsertion; build time with / without {m:.3} (quartiles {q1:.3}–{q3:.3})",
         b0.sah_cost(),
@@ -62,21 +56,7 @@ fn main() {
     );
     for set in ["primary", "diffuse"] {
         let rays = standard_rays(set, &mesh, &b0, 256).unwrap();
-        let pass = |w: &WideBvh| {
-            let t = Instant::now();
-            let hits = rays.iter().filter(|r| w.intersect(r).is_some()).count();
-            std::hint::black_box(hits);
-            t.elapsed().as_secs_f64()
-        };
-        let speed: Vec<f64> = (0..rounds)
-            .map(|_| {
-                let before = pass(&w0);
-                let t = pass(&w1);
-                let after = pass(&w0);
-                (before + after) / (2.0 * t)
-            })
-            .collect();
-        let (m, q1, q3) = quartiles(speed);
+        let (m, q1, q3) = common::speed_ratio(&w0, &w1, &rays, rounds);
         println!("  {set}: speed with / without {m:.3} (quartiles {q1:.3}–{q3:.3})");
     }
 }
