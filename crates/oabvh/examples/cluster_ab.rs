@@ -8,8 +8,7 @@
 //! `roof` is the library's corrugated roof.
 mod common;
 use oabvh::rays::standard_rays;
-use oabvh::{build, BuildOptions, ClusterBy, Mesh, WideBvh};
-use std::time::Instant;
+use oabvh::{BuildOptions, ClusterBy, Mesh, WideBvh};
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -27,21 +26,7 @@ fn main() {
         ploc_cluster: ClusterBy::Aabb,
         ..by_hull.clone()
     };
-    let timed = |o: &BuildOptions| {
-        let t = Instant::now();
-        let b = build(&mesh, o).unwrap();
-        (t.elapsed().as_secs_f64(), b)
-    };
-    let mut ratios = Vec::new();
-    let (mut b0, mut b1) = (None, None);
-    for _ in 0..rounds {
-        let (t0, x0) = timed(&by_hull);
-        let (t1, x1) = timed(&by_aabb);
-        ratios.push(t1 / t0);
-        (b0, b1) = (Some(x0), Some(x1));
-    }
-    let (b0, b1) = (b0.unwrap(), b1.unwrap());
-    let (m, q1, q3) = common::quartiles(ratios);
+    let ((m, q1, q3), b0, b1) = common::build_ratio(&mesh, &by_hull, &by_aabb, rounds);
     let (w0, w1) = (
         WideBvh::new(&b0, &Default::default()).unwrap(),
         WideBvh::new(&b1, &Default::default()).unwrap(),

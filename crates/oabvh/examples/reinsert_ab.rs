@@ -8,8 +8,7 @@
 //! where given (else 0 and the default).
 mod common;
 use oabvh::rays::standard_rays;
-use oabvh::{build, BuildOptions, Mesh, WideBvh};
-use std::time::Instant;
+use oabvh::{BuildOptions, Mesh, WideBvh};
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -30,21 +29,7 @@ fn main() {
         reinsert: fraction(2, 0.0),
         ..with.clone()
     };
-    let timed = |o: &BuildOptions| {
-        let t = Instant::now();
-        let b = build(&mesh, o).unwrap();
-        (t.elapsed().as_secs_f64(), b)
-    };
-    let mut ratios = Vec::new();
-    let (mut b0, mut b1) = (None, None);
-    for _ in 0..rounds {
-        let (t0, x0) = timed(&without);
-        let (t1, x1) = timed(&with);
-        ratios.push(t1 / t0);
-        (b0, b1) = (Some(x0), Some(x1));
-    }
-    let (b0, b1) = (b0.unwrap(), b1.unwrap());
-    let (m, q1, q3) = common::quartiles(ratios);
+    let ((m, q1, q3), b0, b1) = common::build_ratio(&mesh, &without, &with, rounds);
     println!(
         "{path}: SAH cost {:.2} without, {:.2} with reinsertion; build time with / without {m:.3} (quartiles {q1:.3}–{q3:.3})",
         b0.sah_cost(),

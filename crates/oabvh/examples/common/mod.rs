@@ -28,3 +28,28 @@ pub fn speed_ratio(a: &WideBvh, b: &WideBvh, rays: &[Ray], rounds: usize) -> (f6
         .collect();
     quartiles(speed)
 }
+
+/// How long building `mesh` with `b` takes against `a`: over `rounds` alternated pairs
+/// of builds, the median ratio and its quartiles; and the last build of each.
+pub fn build_ratio(
+    mesh: &oabvh::Mesh,
+    a: &oabvh::BuildOptions,
+    b: &oabvh::BuildOptions,
+    rounds: usize,
+) -> ((f64, f64, f64), oabvh::Bvh, oabvh::Bvh) {
+    let timed = |o: &oabvh::BuildOptions| {
+        let t = Instant::now();
+        let built = oabvh::build(mesh, o).unwrap();
+        (t.elapsed().as_secs_f64(), built)
+    };
+    let mut ratios = Vec::new();
+    let mut last = None;
+    for _ in 0..rounds.max(1) {
+        let (t0, x0) = timed(a);
+        let (t1, x1) = timed(b);
+        ratios.push(t1 / t0);
+        last = Some((x0, x1));
+    }
+    let (x0, x1) = last.expect("at least one round");
+    (quartiles(ratios), x0, x1)
+}
