@@ -1,7 +1,8 @@
 //! Traces one standard ray set through the default hierarchy's wide form, for profilers:
-//! `valgrind --tool=callgrind --toggle-collect='*trace_all*' target/release/examples/trace_profile MESH SET RES`
-//! (SET `primary`, `inside` or `diffuse`; RES 64 unless given); a fourth argument, PASSES,
-//! times that many passes and prints the median and best speed.
+//! `valgrind --tool=callgrind --toggle-collect='*trace_all*'
+//! target/release/examples/trace_profile MESH SET RES` (SET `primary`, `inside` or
+//! `diffuse`; RES 64 unless given); a fourth argument, PASSES, times that many passes and
+//! prints the median and best speed.
 use oabvh::rays::standard_rays;
 use oabvh::{build, BuildOptions, Mesh, Ray, WideBvh};
 

@@ -138,9 +138,10 @@ pub struct BuildOptions {
     /// siblings leave the most of their parent's box unexplained first, until a batch of
     /// moves saves less than 0.01 % of the cost; where the first batch saves under 1 %
     /// or all of them under 2 %, the tree is kept as split (the bunny, dragon). 0
-    /// reinserts none, and without a top split there is none. The default, 0.2, lowered the SAH cost of sponza's default
-    /// hierarchy from 70.2 to 61.2 and sibenik's from 48.9 to 45.2 (README, What each
-    /// lever did).
+    /// reinserts none, and without a top split there is none. The default, 0.2, lowered
+    /// the SAH cost of sponza's default hierarchy from 70.2 to 61.2 and sibenik's from
+    /// 48.9 to 45.2; 0.5 lowers them 0.6–1.3 % further at 1.18–1.24× the build time,
+    /// no faster to trace (README, What each lever did).
     pub reinsert: f32,
     /// PLOC and the reference builder: what a cluster's partner is chosen by. The
     /// default, [`ClusterBy::Hull`], pairs oriented builds by their merged oriented

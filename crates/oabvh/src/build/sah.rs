@@ -31,9 +31,9 @@ struct Ctx;
 /// One pass over the triangles bins all three axes, and only occupied bins are visited:
 /// near the leaves a node has a few triangles in a few of the 32 bins, and sweeping all of
 /// them on every axis was most of the build (72 % of dragon's). The choice is the one the
-/// dense sweep over every bin makes (the tests keep that sweep and compare): a boundary's cost depends
-/// only on which occupied bins lie on each side, the dense sweep keeps the first boundary
-/// of equal cost, and that is the one after each occupied bin.
+/// dense sweep over every bin makes (the tests keep that sweep and compare): a boundary's
+/// cost depends only on which occupied bins lie on each side, the dense sweep keeps the
+/// first boundary of equal cost, and that is the one after each occupied bin.
 fn split<T>(
     prims: &mut [T],
     centroid: impl Fn(&T) -> Vec3,
