@@ -148,7 +148,7 @@ pub struct BuildOptions {
     /// boxes; [`ClusterBy::Aabb`] clusters by axis aligned boxes and fits the oriented
     /// hulls to that tree afterwards: 0.65–0.76× the default's build time on the shared
     /// meshes at the same SAH cost within 0.7 %, traced 0.96–1.05× as fast there, but the
-    /// corrugated roof's rays only 0.80–0.92× as fast (README, What each lever did).
+    /// corrugated roof's rays only 0.80–0.94× as fast (README, What each lever did).
     pub ploc_cluster: ClusterBy,
     /// SBVH: spatial splits may add at most this fraction of the triangle count as pieces
     /// of cut triangles (at most 4; 0 makes it a plain binned SAH build). The default,

@@ -222,13 +222,13 @@ struct HullSlots<H>(*mut H);
 unsafe impl<H: Send> Sync for HullSlots<H> {}
 
 impl<H: Hull + Send + Sync> BuildTree<H> {
-    /// The same topology with every hull fitted by `f`: leaves to their triangles,
+    /// The same topology (taken over, not copied) with every hull fitted by `f`: leaves to their triangles,
     /// inner nodes to their whole sets (from the children's shapes, bottom-up), in
     /// parallel over large subtrees; only the shapes of the nodes on each task's path
     /// are held at once. The tree must be one the builders made (each id below one
     /// parent, reached once from the root).
     pub(crate) fn refit<F: super::fit::Fitter>(
-        &self,
+        self,
         f: &F,
         tris: &[[Vec3; 3]],
     ) -> BuildTree<F::Hull> {
@@ -238,7 +238,7 @@ impl<H: Hull + Send + Sync> BuildTree<H> {
         self.refit_from(f, tris, &sizes, &out, self.root);
         BuildTree {
             n: self.n,
-            children: self.children.clone(),
+            children: self.children,
             hulls,
             root: self.root,
             children_first: self.children_first,
@@ -314,7 +314,7 @@ mod tests {
             F::Hull: PartialEq + std::fmt::Debug,
         {
             let tree = ploc::build(f, tris, &BuildOptions::default());
-            let again = tree.refit(f, tris);
+            let again = ploc::build(f, tris, &BuildOptions::default()).refit(f, tris);
             assert_eq!(again.children, tree.children, "{what}");
             assert_eq!(again.root, tree.root, "{what}");
             let differ = (0..tree.hulls.len())
