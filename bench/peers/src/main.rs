@@ -45,9 +45,21 @@ impl Tracer for Embree {
     }
 }
 
-fn embree(device: &embree3::Device, mesh: &Mesh, quality: embree3::BuildQuality) -> Embree {
+/// An Embree scene of `mesh` at build quality `quality`; `robust` sets the scene's robust
+/// flag, with which Embree traces with its watertight (Plücker) triangle test, as oabvh
+/// always does, instead of the Möller test.
+fn embree(
+    device: &embree3::Device,
+    mesh: &Mesh,
+    quality: embree3::BuildQuality,
+    robust: bool,
+) -> Embree {
     let mut scene = device.create_scene().expect("embree scene");
     scene.set_build_quality(quality);
+    if robust {
+        let flags = scene.get_flags();
+        scene.set_flags(flags | embree3::SceneFlags::ROBUST);
+    }
     let mut g = device
         .create_geometry(embree3::GeometryKind::TRIANGLE)
         .expect("embree geometry");
@@ -378,9 +390,9 @@ fn main() {
                 Box::new(Oabvh(oabvh::WideBvh::from_bvh(&bvh).unwrap()))
             })
         };
-        let emb = |q: embree3::BuildQuality| -> Make {
+        let emb = |q: embree3::BuildQuality, robust: bool| -> Make {
             let (m, d) = (&mesh, &device);
-            Box::new(move || Box::new(embree(d, m, q)))
+            Box::new(move || Box::new(embree(d, m, q, robust)))
         };
         let obv = |cw: bool, p: obvhs::BvhBuildParams| -> Make {
             let m = &mesh;
@@ -429,9 +441,11 @@ fn main() {
                 "oabvh sbvh+aabb",
                 oab(Builder::Sbvh, HullKind::Aabb, r, top),
             ),
-            ("embree low", emb(embree3::BuildQuality::LOW)),
-            ("embree medium", emb(embree3::BuildQuality::MEDIUM)),
-            ("embree high", emb(embree3::BuildQuality::HIGH)),
+            ("embree low", emb(embree3::BuildQuality::LOW, false)),
+            ("embree medium", emb(embree3::BuildQuality::MEDIUM, false)),
+            ("embree high", emb(embree3::BuildQuality::HIGH, false)),
+            // Embree with a watertight triangle test, like for like with oabvh's.
+            ("embree high robust", emb(embree3::BuildQuality::HIGH, true)),
             (
                 "obvhs bvh2 fast",
                 obv(false, obvhs::BvhBuildParams::fast_build()),
