@@ -54,45 +54,170 @@ pub(crate) fn tie_broken(cost: f32, lo: usize, hi: usize) -> f32 {
 /// Clusters per parallel task.
 pub(crate) const CHUNK: usize = 2048;
 
-/// How many rows ahead the search prefetches the next new neighbour's shape.
+/// How many clusters ahead the gathering of a chunk's shapes prefetches a merged one.
 const PREFETCH_ROWS: usize = 8;
 
-/// Where the search finds cluster `i`'s shape: through the slot map, or in a local copy
-/// of a chunk's shapes (which keeps small shapes contiguous in cache).
-#[derive(Clone, Copy)]
-enum Shapes<'a, S> {
-    Slots(&'a [S], &'a [u32]),
-    Local(&'a [S], usize),
+/// A cluster at a position of the current order: its node id, and for a merged cluster
+/// (id ≥ n) the slot of its shape among the merged shapes. A leaf (id < n, its
+/// triangle's number) keeps no shape: it is computed from the triangle whenever it is
+/// needed, since at 384 bytes each (oriented boxes) the leaves' shapes were a third of
+/// dragon's peak memory.
+#[derive(Clone, Copy, Debug, Default)]
+struct Cl {
+    id: u32,
+    shape: u32,
 }
 
-impl<S> Shapes<'_, S> {
+/// The merged clusters' shapes: written by the merge pass's tasks through a raw pointer
+/// (each slot belongs to one cluster, whose chunk alone reads and writes it in that
+/// pass), and read through it by the search, which writes nothing.
+struct ShapeSlots<S>(*mut S);
+// SAFETY: the pointer is only used as described above, for `S: Send`.
+unsafe impl<S: Send> Sync for ShapeSlots<S> {}
+
+/// What a cluster's shape is read from: its triangle or a merged slot.
+struct Store<'a, F: Fitter> {
+    f: &'a F,
+    tris: &'a [[Vec3; 3]],
+    merged: ShapeSlots<F::Shape>,
+}
+
+impl<F: Fitter> Store<'_, F> {
+    /// The shape of cluster `c`.
+    ///
+    /// # Safety
+    /// A merged cluster's slot must have been written, and no task may be writing it.
     #[inline(always)]
-    fn get(&self, i: usize) -> &S {
-        match *self {
-            Shapes::Slots(s, slot) => &s[slot[i] as usize],
-            Shapes::Local(s, base) => &s[i - base],
+    unsafe fn shape(&self, c: Cl) -> F::Shape {
+        match self.tris.get(c.id as usize) {
+            Some(t) => self.f.leaf_shape(t),
+            // SAFETY: as the caller promises.
+            None => unsafe { self.merged.0.add(c.shape as usize).read() },
         }
     }
 
-    /// Prefetches cluster `i`'s shape (if there is one) when it is read through the slot
-    /// map, where the hardware prefetcher cannot guess its address.
+    /// The shape of clusters `a` and `b` merged, with the widest instructions this CPU
+    /// has (as [`Store::gather`]).
+    ///
+    /// # Safety
+    /// As for [`Store::shape`], for both.
     #[inline(always)]
-    fn prefetch(&self, i: usize) {
-        if let Shapes::Slots(s, slot) = *self {
-            if let Some(&k) = slot.get(i) {
-                crate::memory::prefetch(&s[k as usize]);
+    unsafe fn merged_shape(&self, a: Cl, b: Cl) -> F::Shape {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU was just checked to support the features; the rest as the
+            // caller promises.
+            return unsafe { self.merged_shape_avx2(a, b) };
+        }
+        // SAFETY: as the caller promises.
+        unsafe { self.f.merge(&self.shape(a), &self.shape(b)) }
+    }
+
+    /// [`Store::merged_shape`] compiled for AVX2 and FMA.
+    ///
+    /// # Safety
+    /// As for [`Store::merged_shape`], on a CPU with AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn merged_shape_avx2(&self, a: Cl, b: Cl) -> F::Shape {
+        // SAFETY: as the caller promises.
+        unsafe { self.f.merge(&self.shape(a), &self.shape(b)) }
+    }
+
+    /// Prefetches cluster `c`'s shape if it is a merged one.
+    #[inline(always)]
+    fn prefetch(&self, c: Cl) {
+        if c.id as usize >= self.tris.len() {
+            // Only an address is formed (wrapping), never dereferenced.
+            crate::memory::prefetch_bytes(
+                self.merged.0.wrapping_add(c.shape as usize).cast_const(),
+                std::mem::size_of::<F::Shape>(),
+            );
+        }
+    }
+
+    /// Where the shapes of `cls` are, in order, into `g`, with the widest instructions
+    /// this CPU has (the leaves' shapes, 144 dot products each, are computed into
+    /// `g.leaves`; the same results either way).
+    ///
+    /// # Safety
+    /// As for [`Store::shape`], for every cluster of `cls`, for as long as `g` is read.
+    unsafe fn gather(&self, cls: &[Cl], g: &mut Gathered<F::Shape>) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU was just checked to support the features; the rest as the
+            // caller promises.
+            return unsafe { self.gather_avx2(cls, g) };
+        }
+        // SAFETY: as the caller promises.
+        unsafe { self.gather_portable(cls, g) }
+    }
+
+    /// [`Store::gather`] compiled for AVX2 and FMA.
+    ///
+    /// # Safety
+    /// As for [`Store::gather`], on a CPU with AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn gather_avx2(&self, cls: &[Cl], g: &mut Gathered<F::Shape>) {
+        // SAFETY: as the caller promises.
+        unsafe { self.gather_portable(cls, g) }
+    }
+
+    /// [`Store::gather`] with the baseline's instructions.
+    ///
+    /// # Safety
+    /// As for [`Store::gather`].
+    #[inline(always)]
+    unsafe fn gather_portable(&self, cls: &[Cl], g: &mut Gathered<F::Shape>) {
+        g.leaves.clear();
+        for (i, &c) in cls.iter().enumerate() {
+            if let Some(&ahead) = cls.get(i + PREFETCH_ROWS) {
+                self.prefetch(ahead);
             }
+            if let Some(t) = self.tris.get(c.id as usize) {
+                g.leaves.push(self.f.leaf_shape(t));
+            }
+        }
+        // The leaves' vector is complete, so the addresses of its shapes are final.
+        let mut leaf = g.leaves.as_ptr();
+        g.at.clear();
+        g.at.extend(cls.iter().map(|&c| {
+            if (c.id as usize) < self.tris.len() {
+                let p = leaf;
+                leaf = leaf.wrapping_add(1);
+                p
+            } else {
+                self.merged.0.wrapping_add(c.shape as usize).cast_const()
+            }
+        }));
+    }
+}
+
+/// A run of clusters' shapes as the search reads them: where each is, a leaf's computed
+/// into `leaves`, a merged one's in its slot (read in place, not copied).
+struct Gathered<S> {
+    leaves: Vec<S>,
+    at: Vec<*const S>,
+}
+
+impl<S> Gathered<S> {
+    fn new() -> Self {
+        Gathered {
+            leaves: Vec::new(),
+            at: Vec::new(),
         }
     }
 }
 
 /// For i in `rows` (lo = rows.start) and each of its r right neighbours j (of m
 /// clusters in all), computes cost(i, j) once and offers it to both: `best[i − lo]` and
-/// `best[j − lo]` keep the least [`key`] seen.
+/// `best[j − lo]` keep the least [`key`] seen. Cluster i's shape is at `shapes[i − lo]`,
+/// which must point to a shape nothing writes meanwhile.
 #[inline(always)]
 fn best_pairs_portable<F: Fitter>(
     f: &F,
-    shapes: Shapes<F::Shape>,
+    shapes: &[*const F::Shape],
     m: usize,
     rows: Range<usize>,
     r: usize,
@@ -101,11 +226,11 @@ fn best_pairs_portable<F: Fitter>(
     let lo = rows.start;
     for i in rows {
         let top = (i + r).min(m - 1);
-        shapes.prefetch(i + r + PREFETCH_ROWS);
-        let a = shapes.get(i);
+        // SAFETY: the pointers are to shapes nothing writes (see above).
+        let a = unsafe { &*shapes[i - lo] };
         let mut bi = best[i - lo];
         for j in i + 1..=top {
-            let c = tie_broken(f.merged_cost(a, shapes.get(j)), i, j);
+            let c = tie_broken(f.merged_cost(a, unsafe { &*shapes[j - lo] }), i, j);
             bi = bi.min(key(c, j));
             let bj = &mut best[j - lo];
             *bj = (*bj).min(key(c, i));
@@ -120,7 +245,7 @@ fn best_pairs_portable<F: Fitter>(
 #[target_feature(enable = "avx2,fma")]
 fn best_pairs_avx2<F: Fitter>(
     f: &F,
-    shapes: Shapes<F::Shape>,
+    shapes: &[*const F::Shape],
     m: usize,
     rows: Range<usize>,
     r: usize,
@@ -132,7 +257,7 @@ fn best_pairs_avx2<F: Fitter>(
 /// The search's hot loop, with the widest instructions this CPU has.
 fn best_pairs<F: Fitter>(
     f: &F,
-    shapes: Shapes<F::Shape>,
+    shapes: &[*const F::Shape],
     m: usize,
     rows: Range<usize>,
     r: usize,
@@ -146,48 +271,62 @@ fn best_pairs<F: Fitter>(
     best_pairs_portable(f, shapes, m, rows, r, best)
 }
 
-/// Nearest neighbour (by position) of every cluster; cluster `i` has shape
-/// `shapes[slot[i]]`.
-fn nearest<F: Fitter>(f: &F, shapes: &[F::Shape], slot: &[u32], search: Search) -> Vec<u32> {
-    let m = slot.len();
+/// Nearest neighbour (by position) of every cluster of `cls`. Each chunk gathers its
+/// clusters' shapes (and those of the r on either side) into one buffer first, leaves'
+/// computed from their triangles, so the r reads of each as a neighbour hit one
+/// contiguous buffer in cache.
+///
+/// # Safety
+/// Every merged cluster's slot must have been written, and no task may be writing any.
+unsafe fn nearest<F: Fitter>(store: &Store<F>, cls: &[Cl], search: Search) -> Vec<u32> {
+    let f = store.f;
+    let m = cls.len();
     let mut nn = vec![0u32; m];
     match search {
-        Search::All => nn.par_iter_mut().enumerate().for_each(|(i, out)| {
-            let shapes = Shapes::Slots(shapes, slot);
-            let mut best = u64::MAX;
-            for j in 0..m {
-                if j != i {
-                    let c = f.merged_cost(shapes.get(i), shapes.get(j));
-                    best = best.min(key(tie_broken(c, i.min(j), i.max(j)), j));
+        Search::All => {
+            let mut g = Gathered::new();
+            // SAFETY: as the caller promises.
+            unsafe { store.gather(cls, &mut g) };
+            // Shared with the tasks as addresses (raw pointers are not `Sync`).
+            let at: Vec<usize> = g.at.iter().map(|&p| p as usize).collect();
+            nn.par_iter_mut().enumerate().for_each(|(i, out)| {
+                let shape = |k: usize| {
+                    // SAFETY: `at` holds the addresses of shapes in `g.leaves` or in
+                    // merged slots, which nothing writes during the search.
+                    unsafe { &*(at[k] as *const F::Shape) }
+                };
+                let mut best = u64::MAX;
+                for j in 0..m {
+                    if j != i {
+                        let c = f.merged_cost(shape(i), shape(j));
+                        best = best.min(key(tie_broken(c, i.min(j), i.max(j)), j));
+                    }
                 }
-            }
-            *out = best as u32;
-        }),
+                *out = best as u32;
+            })
+        }
         Search::Window(r) => {
             let r = r.clamp(1, m - 1);
-            nn.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
-                // Pairs are scored from r clusters before the chunk on, so every cluster
-                // of the chunk has met all its neighbours on both sides; each pair's cost
-                // is computed once.
-                let start = c * CHUNK;
-                let lo = start.saturating_sub(r);
-                let end = start + out.len();
-                let hi = (end + r).min(m);
-                let mut best = vec![u64::MAX; hi - lo];
-                // Small shapes (AABBs) are gathered once per chunk, so the r reads of
-                // each as a neighbour hit one contiguous buffer; large ones (OBB frame
-                // extents, six cache lines each) are read in place.
-                if std::mem::size_of::<F::Shape>() <= 64 {
-                    let local: Vec<F::Shape> =
-                        slot[lo..hi].iter().map(|&s| shapes[s as usize]).collect();
-                    best_pairs(f, Shapes::Local(&local, lo), m, lo..end, r, &mut best);
-                } else {
-                    best_pairs(f, Shapes::Slots(shapes, slot), m, lo..end, r, &mut best);
-                }
-                for (o, out_nn) in out.iter_mut().enumerate() {
-                    *out_nn = best[start + o - lo] as u32;
-                }
-            });
+            nn.par_chunks_mut(CHUNK).enumerate().for_each_init(
+                || (Gathered::new(), Vec::new()),
+                |(shapes, best), (c, out)| {
+                    // Pairs are scored from r clusters before the chunk on, so every
+                    // cluster of the chunk has met all its neighbours on both sides; each
+                    // pair's cost is computed once.
+                    let start = c * CHUNK;
+                    let lo = start.saturating_sub(r);
+                    let end = start + out.len();
+                    let hi = (end + r).min(m);
+                    // SAFETY: as the caller promises.
+                    unsafe { store.gather(&cls[lo..hi], shapes) };
+                    best.clear();
+                    best.resize(hi - lo, u64::MAX);
+                    best_pairs(f, &shapes.at, m, lo..end, r, best);
+                    for (o, out_nn) in out.iter_mut().enumerate() {
+                        *out_nn = best[start + o - lo] as u32;
+                    }
+                },
+            );
         }
     }
     nn
@@ -286,6 +425,12 @@ pub(crate) fn cluster<F: Fitter>(
 }
 
 /// [`cluster`] for any shape.
+///
+/// Only merged clusters keep a shape (in `merged`): a merge takes the slot of a merged
+/// partner, and only a merge of two leaves takes a new one (of those, at most n/2), so
+/// the build writes a fraction of the n shapes a slot per leaf would (dragon's oriented
+/// build: 334 MB of them; its peak memory went from ~595 to ~400 MB, the same trees,
+/// 0.83–0.94× the time of a first build in a process and about the same for later ones).
 pub(crate) fn cluster_in_slots<F: Fitter>(
     f: &F,
     tris: &[[Vec3; 3]],
@@ -296,15 +441,12 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
     let n = tris.len();
     let mut hulls = leaf_hulls(f, tris);
     let mut children: Vec<[u32; 2]> = huge_vec(n.saturating_sub(1));
-    let mut shapes: Vec<F::Shape> = huge_vec(n);
-    order
-        .par_iter()
-        .map(|&i| f.leaf_shape(&tris[i as usize]))
-        .collect_into_vec(&mut shapes);
-    // Node id of the cluster in each slot.
-    let mut slot_id = order;
-    let mut slot: Vec<u32> = (0..n as u32).collect();
-    let mut next_slot = huge_vec_of(n, 0u32);
+    // Room for every slot the merges can take (at most n/2) and the leaves left for the
+    // top split (merges of two leaves plus leaves left never exceed n); pages that are
+    // never written are never touched.
+    let mut merged: Vec<F::Shape> = huge_vec(n);
+    let mut cls: Vec<Cl> = order.iter().map(|&id| Cl { id, shape: 0 }).collect();
+    let mut next_cls: Vec<Cl> = huge_vec_of(n, Cl::default());
     // A round's new children and hulls, grown to the most merges a round has made (about
     // a tenth of the clusters), not filled for the most it could (half).
     let mut new_children: Vec<[u32; 2]> = huge_vec(n / 2);
@@ -314,13 +456,32 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
         Search::Window(_) => opts.top_clusters(n),
         Search::All => 1,
     };
-    while slot.len() > stop {
-        let m = slot.len();
-        let nn = nearest(f, &shapes, &slot, search);
+    while cls.len() > stop {
+        let m = cls.len();
+        let written = merged.len();
+        let store = Store {
+            f,
+            tris,
+            merged: ShapeSlots(merged.as_mut_ptr()),
+        };
+        // SAFETY: slots below `written` are written; nothing writes during the search.
+        let nn = unsafe { nearest(&store, &cls, search) };
         let counts = chunk_counts(&nn);
         let kept: usize = counts.iter().map(|c| c.0).sum();
         let merges: usize = counts.iter().map(|c| c.1).sum();
         debug_assert!(merges > 0, "the cheapest pair is always mutual");
+        // New slots, for merges of two leaves, numbered chunk by chunk from `written`.
+        let fresh: Vec<usize> = (0..counts.len())
+            .into_par_iter()
+            .map(|c| {
+                (c * CHUNK..((c + 1) * CHUNK).min(m))
+                    .filter(|&i| match fate(&nn, i) {
+                        Fate::Merges(j) => (cls[i].id as usize) < n && (cls[j].id as usize) < n,
+                        _ => false,
+                    })
+                    .count()
+            })
+            .collect();
         let first_new = (n + children.len()) as u32;
         if new_children.len() < merges {
             new_children.resize(merges, [0; 2]);
@@ -328,120 +489,138 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
         }
         let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
         let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
-        let mut pair_base = 0;
-        let starts: Vec<usize> = pair_lens
-            .iter()
-            .map(|&l| {
-                pair_base += l;
-                pair_base - l
-            })
-            .collect();
-        // Slots of chunk c's clusters lie in [slot of its first cluster, slot of the next
-        // chunk's first), so the slot arrays split into disjoint pieces per chunk, and a
-        // merge whose partner is in the same chunk reads and writes its own piece only:
-        // the merged shape replaces the lower partner's in place. A merge with a partner
-        // in the next chunk (at most r per chunk) waits for the sequential pass below.
-        let bounds: Vec<usize> = (1..counts.len())
-            .map(|c| slot[c * CHUNK] as usize)
-            .collect();
-        let mut pieces = Vec::with_capacity(counts.len());
-        let (mut rest_s, mut rest_i, mut at) = (&mut shapes[..], &mut slot_id[..], 0usize);
-        for &b in &bounds {
-            let (a, r) = rest_s.split_at_mut(b - at);
-            let (ai, ri) = rest_i.split_at_mut(b - at);
-            pieces.push((a, ai, at));
-            (rest_s, rest_i, at) = (r, ri, b);
-        }
-        pieces.push((rest_s, rest_i, at));
+        let prefix = |lens: &[usize], base: usize| -> Vec<usize> {
+            let mut at = base;
+            lens.iter()
+                .map(|&l| {
+                    at += l;
+                    at - l
+                })
+                .collect()
+        };
+        let starts = prefix(&pair_lens, 0);
+        let fresh_starts = prefix(&fresh, written);
         let hulls_now = &hulls[..];
-        let across: Vec<Vec<(usize, usize, usize)>> = pieces
-            .into_par_iter()
-            .zip(split_lengths(&mut next_slot[..kept], &kept_lens))
-            .zip(split_lengths(&mut new_children[..merges], &pair_lens))
-            .zip(split_lengths(&mut new_hulls[..merges], &pair_lens))
-            .enumerate()
-            .map(
-                |(c, ((((piece_s, piece_i, at), out_slot), out_children), out_hulls))| {
-                    let (mut k, mut p) = (0, 0);
+        let cls_now = &cls[..];
+        let store = &store;
+        // A merge whose partner is in the same chunk is done here, in parallel: the
+        // merged shape goes to the slot of a merged partner (theirs alone) or to a new
+        // one of the chunk's own. A merge with a partner in the next chunk (at most r per
+        // chunk) waits for the sequential pass below, its slot chosen here.
+        let across: Vec<Vec<(usize, usize, usize, u32)>> =
+            split_lengths(&mut next_cls[..kept], &kept_lens)
+                .into_par_iter()
+                .zip(split_lengths(&mut new_children[..merges], &pair_lens))
+                .zip(split_lengths(&mut new_hulls[..merges], &pair_lens))
+                .enumerate()
+                .map(|(c, ((out_cls, out_children), out_hulls))| {
+                    let (mut k, mut p, mut q) = (0, 0, 0);
                     let end = ((c + 1) * CHUNK).min(m);
-                    let len = piece_s.len();
-                    let local = |i: usize| {
-                        let s = slot[i] as usize;
-                        (s >= at && s - at < len).then(|| s - at)
-                    };
                     let mut waiting = Vec::new();
-                    for (i, &own) in slot.iter().enumerate().take(end).skip(c * CHUNK) {
+                    for i in c * CHUNK..end {
                         // What a merge a few clusters on will read.
                         if i + PREFETCH_ROWS < end {
                             if let Fate::Merges(j) = fate(&nn, i + PREFETCH_ROWS) {
-                                for q in [i + PREFETCH_ROWS, j] {
-                                    if let Some(s) = local(q) {
-                                        crate::memory::prefetch(&piece_s[s]);
-                                        crate::memory::prefetch(&hulls_now[piece_i[s] as usize]);
-                                    }
+                                for at in [i + PREFETCH_ROWS, j] {
+                                    store.prefetch(cls_now[at]);
+                                    crate::memory::prefetch(&hulls_now[cls_now[at].id as usize]);
                                 }
                             }
                         }
                         match fate(&nn, i) {
                             Fate::Stays => {
-                                out_slot[k] = own;
+                                out_cls[k] = cls_now[i];
                                 k += 1;
                             }
                             Fate::Merges(j) => {
-                                let si = local(i).expect("a chunk's own slots are in its piece");
-                                if let Some(sj) = local(j) {
-                                    let s = f.merge(&piece_s[si], &piece_s[sj]);
-                                    let (a, b) = (piece_i[si], piece_i[sj]);
+                                let (a, b) = (cls_now[i], cls_now[j]);
+                                let slot = if a.id as usize >= n {
+                                    a.shape
+                                } else if b.id as usize >= n {
+                                    b.shape
+                                } else {
+                                    q += 1;
+                                    (fresh_starts[c] + q - 1) as u32
+                                };
+                                if j < end {
+                                    // SAFETY: both partners are this chunk's clusters, whose
+                                    // slots only this task touches in this pass; `slot` is
+                                    // one of theirs or a new one of this chunk's.
+                                    let s = unsafe { store.merged_shape(a, b) };
                                     out_hulls[p] = f.parent_hull(
                                         &s,
-                                        child(hulls_now, tris, a),
-                                        child(hulls_now, tris, b),
+                                        child(hulls_now, tris, a.id),
+                                        child(hulls_now, tris, b.id),
                                     );
-                                    out_children[p] = [a, b];
-                                    piece_s[si] = s;
-                                    piece_i[si] = first_new + (starts[c] + p) as u32;
+                                    out_children[p] = [a.id, b.id];
+                                    // SAFETY: as above; the slot lies in the room reserved.
+                                    unsafe { store.merged.0.add(slot as usize).write(s) };
                                 } else {
-                                    waiting.push((i, j, starts[c] + p));
+                                    waiting.push((i, j, starts[c] + p, slot));
                                 }
-                                out_slot[k] = own;
+                                out_cls[k] = Cl {
+                                    id: first_new + (starts[c] + p) as u32,
+                                    shape: slot,
+                                };
                                 k += 1;
                                 p += 1;
                             }
                             Fate::Absorbed => {}
                         }
                     }
+                    debug_assert_eq!(q, fresh[c]);
                     waiting
-                },
-            )
-            .collect();
-        // Merges across chunks: their slots were left untouched by the parallel pass.
-        for (i, j, p) in across.into_iter().flatten() {
-            let (si, sj) = (slot[i] as usize, slot[j] as usize);
-            let s = f.merge(&shapes[si], &shapes[sj]);
-            let (a, b) = (slot_id[si], slot_id[sj]);
-            new_hulls[p] = f.parent_hull(&s, child(&hulls, tris, a), child(&hulls, tris, b));
-            new_children[p] = [a, b];
-            shapes[si] = s;
-            slot_id[si] = first_new + p as u32;
+                })
+                .collect();
+        // Merges across chunks: their partners' slots were left untouched by the
+        // parallel pass.
+        for (i, j, p, slot) in across.into_iter().flatten() {
+            let (a, b) = (cls[i], cls[j]);
+            // SAFETY: no task runs; the partners' slots are written (or leaves), `slot`
+            // lies within the room reserved for this round.
+            let s = unsafe { store.merged_shape(a, b) };
+            new_hulls[p] = f.parent_hull(&s, child(&hulls, tris, a.id), child(&hulls, tris, b.id));
+            new_children[p] = [a.id, b.id];
+            // SAFETY: as above.
+            unsafe { store.merged.0.add(slot as usize).write(s) };
         }
+        let now_written = written + fresh.iter().sum::<usize>();
+        assert!(
+            now_written <= merged.capacity(),
+            "at most n/2 merges of two leaves"
+        );
+        // SAFETY: every slot below `now_written` is written: the old ones before, each new
+        // one by the one merge it was numbered for.
+        unsafe { merged.set_len(now_written) };
         children.extend_from_slice(&new_children[..merges]);
         hulls.extend_from_slice(&new_hulls[..merges]);
-        std::mem::swap(&mut slot, &mut next_slot);
-        slot.truncate(kept);
-        next_slot.resize(kept.max(1), 0);
+        std::mem::swap(&mut cls, &mut next_cls);
+        cls.truncate(kept);
+        next_cls.resize(kept.max(1), Cl::default());
         opts.report(1.0 - (kept - 1) as f32 / (n.max(2) - 1) as f32);
     }
-    let root = if slot.len() == 1 {
-        slot_id[slot[0] as usize]
+    let root = if cls.len() == 1 {
+        cls[0].id
     } else {
         let count = subtree_counts(n, &children);
-        let mut items: Vec<Item> = slot
-            .iter()
-            .map(|&s| {
-                let id = slot_id[s as usize];
-                Item::of(f, &shapes[s as usize], id, s, count[id as usize])
-            })
-            .collect();
+        // The leaves left get slots after the merged clusters', so that the split finds
+        // every cluster's shape in one array.
+        let mut items = Vec::with_capacity(cls.len());
+        for c in &cls {
+            let slot = if (c.id as usize) < n {
+                merged.push(f.leaf_shape(&tris[c.id as usize]));
+                merged.len() - 1
+            } else {
+                c.shape as usize
+            };
+            items.push(Item::of(
+                f,
+                &merged[slot],
+                c.id,
+                slot as u32,
+                count[c.id as usize],
+            ));
+        }
         let made = children.len();
         let top = items.len() - 1;
         children.resize(made + top, [0; 2]);
@@ -449,7 +628,7 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
         split_top(
             f,
             tris,
-            &shapes,
+            &merged,
             &mut items,
             &mut children[made..],
             &mut hulls,
@@ -473,4 +652,119 @@ pub(crate) fn subtree_counts(n: usize, children: &[[u32; 2]]) -> Vec<u32> {
         count[n + i] = count[a as usize] + count[b as usize];
     }
     count
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::fit::{AabbFitter, ObbFitter};
+    use crate::mesh::{corrugated_roof, random_soup, Mesh};
+
+    /// The rounds written plainly, one thread, every cluster carrying its own shape:
+    /// what [`cluster_in_slots`] must build, node for node, clustering to the root.
+    fn plain_rounds<F: Fitter>(
+        f: &F,
+        tris: &[[Vec3; 3]],
+        order: &[u32],
+        r: usize,
+    ) -> BuildTree<F::Hull> {
+        let n = tris.len();
+        let mut hulls = leaf_hulls(f, tris);
+        let mut children = Vec::new();
+        let mut cls: Vec<(u32, F::Shape)> = order
+            .iter()
+            .map(|&i| (i, f.leaf_shape(&tris[i as usize])))
+            .collect();
+        while cls.len() > 1 {
+            let m = cls.len();
+            let r = r.clamp(1, m - 1);
+            let nn: Vec<u32> = (0..m)
+                .map(|i| {
+                    (i.saturating_sub(r)..=(i + r).min(m - 1))
+                        .filter(|&j| j != i)
+                        .map(|j| {
+                            let c = f.merged_cost(&cls[i].1, &cls[j].1);
+                            key(tie_broken(c, i.min(j), i.max(j)), j)
+                        })
+                        .min()
+                        .expect("a neighbour") as u32
+                })
+                .collect();
+            let mut next = Vec::new();
+            for i in 0..m {
+                match fate(&nn, i) {
+                    Fate::Stays => next.push(cls[i]),
+                    Fate::Merges(j) => {
+                        let s = f.merge(&cls[i].1, &cls[j].1);
+                        let (a, b) = (cls[i].0, cls[j].0);
+                        let h = f.parent_hull(&s, child(&hulls, tris, a), child(&hulls, tris, b));
+                        hulls.push(h);
+                        children.push([a, b]);
+                        next.push(((n + children.len() - 1) as u32, s));
+                    }
+                    Fate::Absorbed => {}
+                }
+            }
+            cls = next;
+        }
+        BuildTree {
+            n,
+            children,
+            hulls,
+            root: cls[0].0,
+            children_first: true,
+        }
+    }
+
+    fn same_as_plain<F: Fitter>(f: &F, mesh: &Mesh, search: Search)
+    where
+        F::Hull: PartialEq,
+    {
+        let tris: Vec<[Vec3; 3]> = (0..mesh.len()).map(|i| mesh.triangle(i)).collect();
+        let centroids: Vec<Vec3> = tris.iter().map(|t| (t[0] + t[1] + t[2]) / 3.0).collect();
+        let order = super::super::morton::sorted_order(&centroids);
+        let opts = BuildOptions {
+            ploc_top_split: 0.0,
+            ..BuildOptions::default()
+        };
+        let r = match search {
+            Search::Window(r) => r,
+            Search::All => tris.len(),
+        };
+        let got = cluster_in_slots(f, &tris, order.clone(), search, &opts);
+        let want = plain_rounds(f, &tris, &order, r);
+        let what = format!("{} at radius {r}", mesh.name);
+        assert_eq!(got.root, want.root, "{what}: roots");
+        assert!(got.children == want.children, "{what}: children differ");
+        assert!(got.hulls == want.hulls, "{what}: hulls differ");
+    }
+
+    /// The rounds with shapes only for merged clusters (in slots written in parallel,
+    /// merges across chunks after) build the plain rounds' tree exactly, for oriented and
+    /// axis aligned hulls: a soup over several chunks, the roof, and copies of a few
+    /// triangles (nearly every cost ties); and searching all clusters (the reference
+    /// builder).
+    #[test]
+    fn slot_rounds_build_the_plain_rounds_tree() {
+        let soup = random_soup(5_000, 3, 10.0, 0.5);
+        let mut dup_v = Vec::new();
+        let mut dup_t = Vec::new();
+        for k in 0..600u32 {
+            let t = soup.triangle((k % 5) as usize);
+            dup_v.extend_from_slice(&t);
+            dup_t.push([3 * k, 3 * k + 1, 3 * k + 2]);
+        }
+        let copies = Mesh::new("copies", dup_v, dup_t).expect("a valid mesh");
+        let roof = corrugated_roof(Default::default());
+        let obb = ObbFitter::new(0.9);
+        for mesh in [&soup, &roof, &copies] {
+            for r in [1, 8] {
+                same_as_plain(&obb, mesh, Search::Window(r));
+                same_as_plain(&AabbFitter, mesh, Search::Window(r));
+            }
+        }
+        let small = random_soup(300, 9, 4.0, 0.6);
+        same_as_plain(&obb, &small, Search::All);
+        same_as_plain(&AabbFitter, &small, Search::All);
+    }
 }

@@ -230,6 +230,7 @@ impl Fitter for ObbFitter {
     type Shape = FrameExtents;
     type Hull = Obb;
 
+    #[inline(always)]
     fn leaf_shape(&self, tri: &[Vec3; 3]) -> FrameExtents {
         // The empty shape's infinities give way to the corners' extents exactly.
         let mut s = FrameExtents::default();
@@ -237,7 +238,7 @@ impl Fitter for ObbFitter {
         s
     }
 
-    #[inline]
+    #[inline(always)]
     fn grow(&self, s: &mut FrameExtents, tri: &[Vec3; 3]) {
         for a in 0..3 {
             let [fx, fy, fz] = &self.soa[a];
@@ -258,6 +259,7 @@ impl Fitter for ObbFitter {
         }
     }
 
+    #[inline(always)]
     fn merge(&self, a: &FrameExtents, b: &FrameExtents) -> FrameExtents {
         let mut s = *a;
         for ax in 0..3 {
