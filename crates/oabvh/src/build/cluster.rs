@@ -404,11 +404,9 @@ pub(crate) fn split_lengths<'a, T>(mut v: &'a mut [T], lens: &[usize]) -> Vec<&'
 
 /// Clusters the triangles, which start in the order `order`, into one tree.
 ///
-/// Shapes are large (hundreds of bytes for oriented boxes), so they never move: each
-/// cluster owns a slot in one array (its position in the initial order), a merged cluster
-/// takes the slot of its lower partner, and only the small position → slot map is
-/// compacted each round. Slots stay in position order, so the search reads them in
-/// order too.
+/// Axis aligned boxes go to the box rounds where the CPU has AVX2
+/// ([`super::box_cluster`]); every other case to [`cluster_in_slots`], whose merged
+/// clusters keep their (large) shapes in fixed slots and whose leaves keep none.
 pub(crate) fn cluster<F: Fitter>(
     f: &F,
     tris: &[[Vec3; 3]],
