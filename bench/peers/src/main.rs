@@ -378,14 +378,10 @@ fn main() {
                 Box::new(Oabvh(oabvh::WideBvh::from_bvh(&bvh).unwrap()))
             })
         };
-        // The default with its clustering by axis aligned boxes, the hulls fitted after.
-        let by_boxes = || -> Make {
+        // The default with other options.
+        let with = |opts: BuildOptions| -> Make {
             let m = &mesh;
             Box::new(move || {
-                let opts = BuildOptions {
-                    ploc_cluster: ClusterBy::Aabb,
-                    ..BuildOptions::default()
-                };
                 let bvh = build(m, &opts).unwrap();
                 Box::new(Oabvh(oabvh::WideBvh::from_bvh(&bvh).unwrap()))
             })
@@ -416,7 +412,22 @@ fn main() {
                 "oabvh ploc+obb t0",
                 oab(Builder::Ploc, HullKind::Obb, r, 0.0),
             ),
-            ("oabvh ploc+obb by aabb", by_boxes()),
+            // Clustered by axis aligned boxes, the oriented hulls fitted after.
+            (
+                "oabvh ploc+obb by aabb",
+                with(BuildOptions {
+                    ploc_cluster: ClusterBy::Aabb,
+                    ..BuildOptions::default()
+                }),
+            ),
+            // The default with small subtrees re-split for full leaf blocks.
+            (
+                "oabvh ploc+obb b16",
+                with(BuildOptions {
+                    block_split: 16,
+                    ..BuildOptions::default()
+                }),
+            ),
             (
                 "oabvh ploc+aabb",
                 oab(Builder::Ploc, HullKind::Aabb, r, top),

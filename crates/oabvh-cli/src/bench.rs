@@ -148,14 +148,15 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     let mut out = Vec::new();
     if !a.json {
         println!(
-            "SPEC.md ray sets at {0}x{0}, {1} traversal, PLOC radius {2}, top split {3}, reinsertion {5}, clustering by {6}, SBVH split budget {4}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
+            "SPEC.md ray sets at {0}x{0}, {1} traversal, PLOC radius {2}, top split {3}, reinsertion {5}, clustering by {6}, block split {7}, SBVH split budget {4}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
             a.res,
             a.traversal.name(),
             a.tuning.ploc_radius,
             a.tuning.ploc_top_split,
             a.tuning.spatial_splits,
             a.tuning.reinsert,
-            a.tuning.ploc_cluster
+            a.tuning.ploc_cluster,
+            a.tuning.block_split
         );
         println!();
         println!("| mesh | triangles | builder+hull | build ms | SAH cost | set | rays | node tests | tri tests | Mrays/s 1 thread | Mrays/s {threads} threads |");
@@ -252,6 +253,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                     "ploc_top_split": crate::decimal(a.tuning.ploc_top_split),
                     "reinsert": crate::decimal(a.tuning.reinsert),
                     "ploc_cluster": a.tuning.ploc_cluster.name(),
+                    "block_split": a.tuning.block_split,
                     "spatial_splits": crate::decimal(a.tuning.spatial_splits),
                     "hull": hull.name(),
                     "build_ms": build_ms,

@@ -133,6 +133,12 @@ pub(crate) struct Tuning {
     /// How it works)
     #[arg(long, default_value = "hull")]
     pub(crate) ploc_cluster: ClusterBy,
+    /// PLOC: every subtree of at most this many triangles (up to 64) is rebuilt top-down
+    /// by a SAH that counts triangles in blocks of four, for full leaf blocks in the
+    /// wide form (below 3: none; 16 traces faster, builds slower; README, How it works)
+    #[arg(long, default_value_t = BuildOptions::default().block_split as u32,
+          value_parser = clap::value_parser!(u32).range(0..=64))]
+    pub(crate) block_split: u32,
     /// SBVH: at most how many more pieces, as a fraction of the triangle count (0 to 4),
     /// spatial splits may cut triangles into (README, How it works)
     #[arg(long, default_value_t = BuildOptions::default().spatial_splits,
@@ -169,6 +175,7 @@ impl Tuning {
             ploc_top_split: self.ploc_top_split,
             reinsert: self.reinsert,
             ploc_cluster: self.ploc_cluster,
+            block_split: self.block_split as usize,
             spatial_splits: self.spatial_splits,
             ..opts
         }
@@ -204,8 +211,8 @@ struct TraceArgs {
     tuning: Tuning,
     /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
     /// how it was built, so --builder, --hull, --ploc-radius, --ploc-top-split,
-    /// --reinsert, --ploc-cluster and --spatial-splits are refused beside it)
-    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "reinsert", "ploc_cluster", "spatial_splits"])]
+    /// --reinsert, --ploc-cluster, --block-split and --spatial-splits are refused beside it)
+    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "reinsert", "ploc_cluster", "block_split", "spatial_splits"])]
     bvh: Option<PathBuf>,
     /// Write hits here instead of stdout
     #[arg(short = 'o', long = "output")]
@@ -304,6 +311,7 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
             "ploc_top_split": decimal(a.tuning.ploc_top_split),
             "reinsert": decimal(a.tuning.reinsert),
             "ploc_cluster": a.tuning.ploc_cluster.name(),
+            "block_split": a.tuning.block_split,
             "spatial_splits": decimal(a.tuning.spatial_splits),
             "threads": threads,
         });

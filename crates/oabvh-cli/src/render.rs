@@ -77,8 +77,8 @@ pub struct RenderArgs {
     gpu: bool,
     /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
     /// how it was built, so --builder, --hull, --ploc-radius, --ploc-top-split,
-    /// --reinsert, --ploc-cluster and --spatial-splits are refused beside it)
-    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "reinsert", "ploc_cluster", "spatial_splits"])]
+    /// --reinsert, --ploc-cluster, --block-split and --spatial-splits are refused beside it)
+    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "reinsert", "ploc_cluster", "block_split", "spatial_splits"])]
     bvh: Option<PathBuf>,
     /// Print one JSON line of figures instead of the summary
     #[arg(long)]

@@ -225,6 +225,26 @@ fn ploc_cluster_reaches_the_builder() {
     assert!(err.contains("expected hull or aabb"), "{err}");
 }
 
+/// `--block-split` reaches the builder: the JSON reports it (0 by default), 16 builds
+/// another hierarchy over the room (another SAH cost, the same triangles), sizes below
+/// 3 build the same as 0, and a size above 64 is refused.
+#[test]
+fn block_split_reaches_the_builder() {
+    let (_, t) = room_file("block-room.obj");
+    let off = build_json(&t, &[]);
+    let on = build_json(&t, &["--block-split", "16"]);
+    let two = build_json(&t, &["--block-split", "2"]);
+    assert_eq!(off["block_split"], 0);
+    assert_eq!(on["block_split"], 16);
+    assert_eq!(on["triangles"], off["triangles"]);
+    assert!(on["sah_cost"] != off["sah_cost"]);
+    assert_eq!(two["sah_cost"], off["sah_cost"]);
+    let out = oabvh(&["build", &t, "--block-split", "65"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("65"), "{err}");
+}
+
 /// `--builder sbvh` cuts triangles within `--spatial-splits` (none for 0), traces
 /// exactly as brute force, and its pieces survive a saved file.
 #[test]

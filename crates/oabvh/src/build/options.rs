@@ -112,6 +112,9 @@ const TOP_DEFAULT: f32 = 0.25;
 /// The default [`BuildOptions::reinsert`].
 const REINSERT_DEFAULT: f32 = 0.2;
 
+/// The default [`BuildOptions::block_split`].
+const BLOCK_SPLIT_DEFAULT: usize = 0;
+
 /// The default [`BuildOptions::spatial_splits`].
 const SPATIAL_DEFAULT: f32 = 0.3;
 
@@ -150,6 +153,14 @@ pub struct BuildOptions {
     /// meshes at the same SAH cost within 0.7 %, traced 0.96–1.05× as fast there, but the
     /// corrugated roof's rays only 0.80–0.94× as fast (README, What each lever did).
     pub ploc_cluster: ClusterBy,
+    /// PLOC: every subtree of at most this many triangles (up to 64; below 3 none) is
+    /// rebuilt top-down by a full-sweep SAH that counts each side's triangles in blocks
+    /// of four, so that the wide form's leaves are full blocks. 16 takes the wide form's
+    /// leaves from 76–81 % to 88–89 % full on sponza and the bunny and traces diffuse
+    /// rays 1.03–1.09× as fast on the architectural scenes and the bunny, at 1.2–1.4×
+    /// the build time, which would take dragon's build past Embree high's; so the
+    /// default, 0, does none (README, How it works).
+    pub block_split: usize,
     /// SBVH: spatial splits may add at most this fraction of the triangle count as pieces
     /// of cut triangles (at most 4; 0 makes it a plain binned SAH build). The default,
     /// 0.3, needs 3–7 % fewer node and triangle tests per diffuse ray than 0.1 on the
@@ -174,6 +185,7 @@ impl Default for BuildOptions {
             spatial_splits: SPATIAL_DEFAULT,
             reinsert: REINSERT_DEFAULT,
             ploc_cluster: ClusterBy::Hull,
+            block_split: BLOCK_SPLIT_DEFAULT,
             obb_keep_aabb_ratio: 0.9,
             reference_max_triangles: 20_000,
             progress: None,
@@ -191,6 +203,7 @@ impl fmt::Debug for BuildOptions {
             .field("spatial_splits", &self.spatial_splits)
             .field("reinsert", &self.reinsert)
             .field("ploc_cluster", &self.ploc_cluster)
+            .field("block_split", &self.block_split)
             .field("obb_keep_aabb_ratio", &self.obb_keep_aabb_ratio)
             .field("reference_max_triangles", &self.reference_max_triangles)
             .finish_non_exhaustive()

@@ -28,7 +28,7 @@ pub(crate) fn par_filled<T: Copy + Send + Sync>(len: usize, value: T) -> Vec<T> 
 }
 
 /// Subtrees with more nodes than this are laid out in parallel.
-const PARALLEL_NODES: u32 = 16_384;
+pub(crate) const PARALLEL_NODES: u32 = 16_384;
 
 /// Where one subtree goes: the slots of its descendants and of its triangles.
 struct Out<'a, H> {
@@ -44,7 +44,7 @@ struct Out<'a, H> {
 
 impl<H: Hull> BuildTree<H> {
     /// Node count of every subtree, by id.
-    fn sizes(&self) -> Vec<u32> {
+    pub(crate) fn sizes(&self) -> Vec<u32> {
         let n = self.n;
         let mut size = crate::memory::huge_vec_of(n + self.children.len(), 1u32);
         let mut visit = |i: usize| {
@@ -215,11 +215,12 @@ pub(crate) fn finish<H: Hull>(
     }
 }
 
-/// Hulls written by id from the tasks of [`BuildTree::refit`]: each id belongs to one
+/// Per-id entries (hulls, children) written from the tasks of [`BuildTree::refit`] and
+/// [`super::block_split::resplit`]: each id belongs to one subtree and each task to one
 /// subtree, so no two tasks write the same slot or read one another's.
-struct HullSlots<H>(*mut H);
-// SAFETY: the pointer is only used as described above, for `H: Send`.
-unsafe impl<H: Send> Sync for HullSlots<H> {}
+pub(crate) struct SubtreeSlots<T>(pub(crate) *mut T);
+// SAFETY: the pointer is only used as described above, for `T: Send`.
+unsafe impl<T: Send> Sync for SubtreeSlots<T> {}
 
 impl<H: Hull + Send + Sync> BuildTree<H> {
     /// The same topology (taken over, not copied) with every hull fitted by `f`: leaves to their triangles,
@@ -234,7 +235,7 @@ impl<H: Hull + Send + Sync> BuildTree<H> {
     ) -> BuildTree<F::Hull> {
         let mut hulls: Vec<F::Hull> = par_filled(2 * self.n - 1, F::Hull::default());
         let sizes = self.sizes();
-        let out = HullSlots(hulls.as_mut_ptr());
+        let out = SubtreeSlots(hulls.as_mut_ptr());
         self.refit_from(f, tris, &sizes, &out, self.root);
         BuildTree {
             n: self.n,
@@ -251,14 +252,14 @@ impl<H: Hull + Send + Sync> BuildTree<H> {
         f: &F,
         tris: &[[Vec3; 3]],
         sizes: &[u32],
-        out: &HullSlots<F::Hull>,
+        out: &SubtreeSlots<F::Hull>,
         id: u32,
     ) -> F::Shape {
         use super::fit::Child;
         let n = self.n as u32;
         let write = |i: u32, h: F::Hull| {
             debug_assert!((i as usize) < 2 * self.n - 1);
-            // SAFETY: `i` is an id of this subtree, written once, here (see `HullSlots`),
+            // SAFETY: `i` is an id of this subtree, written once, here (see `SubtreeSlots`),
             // and inside the vector of 2n − 1 hulls.
             unsafe { *out.0.add(i as usize) = h };
         };
