@@ -7,8 +7,7 @@
 //! timed between two passes of the other. "Without" and "with" are the block split sizes
 //! A and B where given (else 0 and 16). `roof` is the library's corrugated roof.
 mod common;
-use oabvh::rays::standard_rays;
-use oabvh::{BuildOptions, Mesh, WideBvh};
+use oabvh::BuildOptions;
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -18,11 +17,7 @@ fn main() {
     let rounds: usize = a
         .get(1)
         .map_or(7, |r| r.parse().expect("ROUNDS is a number"));
-    let mesh = if path == "roof" {
-        oabvh::mesh::corrugated_roof(Default::default())
-    } else {
-        Mesh::load(path).unwrap_or_else(|e| panic!("{e}"))
-    };
+    let mesh = common::mesh_or_roof(path);
     let size = |i: usize, or: usize| {
         a.get(i)
             .map_or(or, |x| x.parse().expect("A and B are triangle counts"))
@@ -36,10 +31,7 @@ fn main() {
         ..with.clone()
     };
     let ((m, q1, q3), b0, b1) = common::build_ratio(&mesh, &without, &with, rounds);
-    let (w0, w1) = (
-        WideBvh::new(&b0, &Default::default()).unwrap(),
-        WideBvh::new(&b1, &Default::default()).unwrap(),
-    );
+    let (w0, w1) = common::wide_forms(&b0, &b1);
     println!(
         "{path}: block split {} vs {}: SAH cost {:.2} vs {:.2}; build time with / without {m:.3} (quartiles {q1:.3}–{q3:.3})",
         without.block_split,
@@ -47,9 +39,5 @@ fn main() {
         b0.sah_cost(),
         b1.sah_cost(),
     );
-    for set in ["primary", "diffuse"] {
-        let rays = standard_rays(set, &mesh, &b0, 256).unwrap();
-        let (m, q1, q3) = common::speed_ratio(&w0, &w1, &rays, rounds);
-        println!("  {set}: speed with / without {m:.3} (quartiles {q1:.3}–{q3:.3})");
-    }
+    common::print_speeds(&mesh, &b0, (&w0, &w1), rounds, "with / without");
 }

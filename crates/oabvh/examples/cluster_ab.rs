@@ -7,8 +7,7 @@
 //! of tracing speeds of the two wide forms, each pass timed between two of the other.
 //! `roof` is the library's corrugated roof.
 mod common;
-use oabvh::rays::standard_rays;
-use oabvh::{BuildOptions, ClusterBy, Mesh, WideBvh};
+use oabvh::{BuildOptions, ClusterBy};
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -16,21 +15,14 @@ fn main() {
     let rounds: usize = a
         .get(1)
         .map_or(7, |r| r.parse().expect("ROUNDS is a number"));
-    let mesh = if path == "roof" {
-        oabvh::mesh::corrugated_roof(Default::default())
-    } else {
-        Mesh::load(path).unwrap_or_else(|e| panic!("{e}"))
-    };
+    let mesh = common::mesh_or_roof(path);
     let by_hull = BuildOptions::default();
     let by_aabb = BuildOptions {
         ploc_cluster: ClusterBy::Aabb,
         ..by_hull.clone()
     };
     let ((m, q1, q3), b0, b1) = common::build_ratio(&mesh, &by_hull, &by_aabb, rounds);
-    let (w0, w1) = (
-        WideBvh::new(&b0, &Default::default()).unwrap(),
-        WideBvh::new(&b1, &Default::default()).unwrap(),
-    );
+    let (w0, w1) = common::wide_forms(&b0, &b1);
     println!(
         "{path}: SAH cost {:.2} by hull, {:.2} by aabb; build time aabb / hull {m:.3} (quartiles {q1:.3}–{q3:.3}); wide forms rotated: {} / {}",
         b0.sah_cost(),
@@ -38,9 +30,5 @@ fn main() {
         w0.rotated(),
         w1.rotated()
     );
-    for set in ["primary", "diffuse"] {
-        let rays = standard_rays(set, &mesh, &b0, 256).unwrap();
-        let (m, q1, q3) = common::speed_ratio(&w0, &w1, &rays, rounds);
-        println!("  {set}: speed aabb / hull {m:.3} (quartiles {q1:.3}–{q3:.3})");
-    }
+    common::print_speeds(&mesh, &b0, (&w0, &w1), rounds, "aabb / hull");
 }

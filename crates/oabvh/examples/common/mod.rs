@@ -53,3 +53,36 @@ pub fn build_ratio(
     let (x0, x1) = last.expect("at least one round");
     (quartiles(ratios), x0, x1)
 }
+
+/// The mesh at `path`, or the library's corrugated roof for `roof`.
+pub fn mesh_or_roof(path: &str) -> oabvh::Mesh {
+    if path == "roof" {
+        oabvh::mesh::corrugated_roof(Default::default())
+    } else {
+        oabvh::Mesh::load(path).unwrap_or_else(|e| panic!("{e}"))
+    }
+}
+
+/// The default wide forms of two hierarchies.
+pub fn wide_forms(a: &oabvh::Bvh, b: &oabvh::Bvh) -> (WideBvh, WideBvh) {
+    (
+        WideBvh::new(a, &Default::default()).unwrap(),
+        WideBvh::new(b, &Default::default()).unwrap(),
+    )
+}
+
+/// Prints [`speed_ratio`] of `b` against `a` for the `primary` and `diffuse` sets at
+/// 256×256 (made from `bvh`), labelled `what` ("with / without").
+pub fn print_speeds(
+    mesh: &oabvh::Mesh,
+    bvh: &oabvh::Bvh,
+    (a, b): (&WideBvh, &WideBvh),
+    rounds: usize,
+    what: &str,
+) {
+    for set in ["primary", "diffuse"] {
+        let rays = oabvh::rays::standard_rays(set, mesh, bvh, 256).unwrap();
+        let (m, q1, q3) = speed_ratio(a, b, &rays, rounds);
+        println!("  {set}: speed {what} {m:.3} (quartiles {q1:.3}–{q3:.3})");
+    }
+}

@@ -7,14 +7,77 @@
 //! leaves were 76–81 % full on the shared meshes. Rebuilding every subtree of at most 16
 //! triangles by a full sweep over centroids whose cost counts `area × ⌈count / 4⌉` per
 //! side (Embree's convention) makes them 88–89 % full on sponza and the bunny and lowers
-//! the wide form's SAH there by 2–5 %; fitting those nodes again costs 1.2–1.4× the
-//! build time, so it is an option ([`BuildOptions::block_split`](super::BuildOptions)),
-//! off by default.
+//! the wide form's SAH there by 2–5 %, for diffuse rays 1–9 % faster; with the sweep
+//! it costs 1.13–1.28× the build time (each hull is still fitted once: the clustering
+//! runs with [`ShapesOnly`]), so it is an option
+//! ([`BuildOptions::block_split`](super::BuildOptions)), off by default.
 
 use super::fit::{Child, Fitter};
 use super::tree::{BuildTree, SubtreeSlots, PARALLEL_NODES};
 use crate::geom::Aabb;
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
+
+/// A fitter that clusters exactly as `F` does (the same shapes, merges and costs, which
+/// are all PLOC, its top split and reinsertion decide by) but fits no inner hull: every
+/// one is left as `F::Hull::default()`, for [`resplit`] to fit, once, after the tree is
+/// built. Leaves get `F`'s hulls.
+pub(crate) struct ShapesOnly<'a, F>(pub(crate) &'a F);
+
+impl<F: Fitter> Fitter for ShapesOnly<'_, F> {
+    type Shape = F::Shape;
+    type Hull = F::Hull;
+    #[inline(always)]
+    fn leaf_shape(&self, tri: &[Vec3; 3]) -> F::Shape {
+        self.0.leaf_shape(tri)
+    }
+    fn leaf_hull(&self, tri: &[Vec3; 3]) -> F::Hull {
+        self.0.leaf_hull(tri)
+    }
+    #[inline(always)]
+    fn merge(&self, a: &F::Shape, b: &F::Shape) -> F::Shape {
+        self.0.merge(a, b)
+    }
+    #[inline(always)]
+    fn grow(&self, shape: &mut F::Shape, tri: &[Vec3; 3]) {
+        self.0.grow(shape, tri)
+    }
+    #[inline(always)]
+    fn merged_cost(&self, a: &F::Shape, b: &F::Shape) -> f32 {
+        self.0.merged_cost(a, b)
+    }
+    fn corners(&self, shape: &F::Shape) -> Option<([f32; 3], [f32; 3])> {
+        self.0.corners(shape)
+    }
+    fn box_with_corners(&self, lo: [f32; 3], hi: [f32; 3]) -> Option<F::Shape> {
+        self.0.box_with_corners(lo, hi)
+    }
+    fn bounds(&self, shape: &F::Shape) -> Aabb {
+        self.0.bounds(shape)
+    }
+    fn parent_hull(&self, _: &F::Shape, _: Child<F::Hull>, _: Child<F::Hull>) -> F::Hull {
+        F::Hull::default()
+    }
+}
+
+/// PLOC's tree over `tris` with `opts`, its small subtrees re-split where
+/// [`BuildOptions::block_split`](super::BuildOptions) asks for it: then the clustering
+/// runs with [`ShapesOnly`] and [`resplit`] fits every inner hull, so each is fitted
+/// once, as without the split.
+pub(crate) fn ploc_tree<F: Fitter>(
+    f: &F,
+    tris: &[[Vec3; 3]],
+    opts: &super::BuildOptions,
+) -> BuildTree<F::Hull> {
+    if opts.block_split.min(MAX_LEAVES) < 3 || tris.len() < 3 {
+        return super::ploc::build(f, tris, opts);
+    }
+    resplit(
+        super::ploc::build(&ShapesOnly(f), tris, opts),
+        f,
+        tris,
+        opts.block_split,
+    )
+}
 
 /// The largest subtree (in triangles) that may be re-split; larger settings are clamped.
 pub(crate) const MAX_LEAVES: usize = 64;
@@ -23,8 +86,9 @@ pub(crate) const MAX_LEAVES: usize = 64;
 #[derive(Clone, Copy, Default)]
 struct Item {
     leaf: u32,
-    lo: Vec3,
-    hi: Vec3,
+    /// The box as aligned vectors, so the sweep's unions are one instruction each.
+    lo: Vec3A,
+    hi: Vec3A,
     c: Vec3,
 }
 
@@ -36,7 +100,7 @@ fn blocks(n: usize) -> f32 {
 
 /// Half the surface area of the box `lo`–`hi` (a non-empty one).
 #[inline]
-fn half_area(lo: Vec3, hi: Vec3) -> f32 {
+fn half_area(lo: Vec3A, hi: Vec3A) -> f32 {
     let e = hi - lo;
     e.x * e.y + e.y * e.z + e.z * e.x
 }
@@ -148,8 +212,8 @@ impl<F: Fitter> Out<'_, F> {
                 let b = Aabb::from_points(t);
                 w.items[m] = Item {
                     leaf: i,
-                    lo: b.min,
-                    hi: b.max,
+                    lo: b.min.into(),
+                    hi: b.max.into(),
                     c: (t[0] + t[1] + t[2]) / 3.0,
                 };
                 m += 1;
@@ -393,6 +457,18 @@ mod tests {
             let old_leaves = check_shape(&old, what);
             let old_children = old.children.clone();
             let new = resplit(ploc::build(f, tris, &opts), f, tris, k);
+            // The build's way, clustering without fitting inner hulls, decides the same
+            // and fits the same.
+            let built = ploc_tree(
+                f,
+                tris,
+                &BuildOptions {
+                    block_split: k,
+                    ..opts.clone()
+                },
+            );
+            assert_eq!(built.children, new.children, "{what}");
+            assert!(built.hulls == new.hulls, "{what}");
             let leaves = check_shape(&new, what);
             assert_eq!(new.root, old.root, "{what}");
             let n = new.n as u32;
@@ -425,7 +501,7 @@ mod tests {
             };
             let cost = |ls: &[u32]| {
                 let b = ls.iter().fold(Aabb::EMPTY, |b, &l| b.union(&tri_box(l)));
-                half_area(b.min, b.max) * blocks(ls.len())
+                half_area(b.min.into(), b.max.into()) * blocks(ls.len())
             };
             let mut parent = vec![u32::MAX; 2 * new.n - 1];
             for (p, c) in new.children.iter().enumerate() {

@@ -50,10 +50,7 @@ fn run<F: Fitter>(
             let (tree, pieces, prims) = sbvh::build(f, tris, opts);
             tree.flatten(tris, Some((&pieces, &prims)), wrap)
         }
-        Builder::Ploc => {
-            block_split::resplit(ploc::build(f, tris, opts), f, tris, opts.block_split)
-                .flatten(tris, None, wrap)
-        }
+        Builder::Ploc => block_split::ploc_tree(f, tris, opts).flatten(tris, None, wrap),
         Builder::Reference => reference::build(f, tris, opts).flatten(tris, None, wrap),
         Builder::Sah => sah::build(f, tris, opts, wrap),
         Builder::Lbvh => lbvh::build(f, tris, opts, wrap),
@@ -93,12 +90,7 @@ pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, BuildError> {
             // Clustered by axis aligned boxes, then every hull fitted as an oriented box.
             let tree = match opts.builder {
                 Builder::Reference => reference::build(&AabbFitter, &tris, opts),
-                _ => block_split::resplit(
-                    ploc::build(&AabbFitter, &tris, opts),
-                    &AabbFitter,
-                    &tris,
-                    opts.block_split,
-                ),
+                _ => block_split::ploc_tree(&AabbFitter, &tris, opts),
             };
             let oriented = tree.refit(&ObbFitter::new(opts.obb_keep_aabb_ratio), &tris);
             opts.report(1.0);

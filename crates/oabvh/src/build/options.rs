@@ -157,9 +157,9 @@ pub struct BuildOptions {
     /// rebuilt top-down by a full-sweep SAH that counts each side's triangles in blocks
     /// of four, so that the wide form's leaves are full blocks. 16 takes the wide form's
     /// leaves from 76–81 % to 88–89 % full on sponza and the bunny and traces diffuse
-    /// rays 1.03–1.09× as fast on the architectural scenes and the bunny, at 1.2–1.4×
-    /// the build time, which would take dragon's build past Embree high's; so the
-    /// default, 0, does none (README, How it works).
+    /// rays 1.01–1.09× as fast on the shared meshes (the corrugated roof's 0.95–0.97×),
+    /// at 1.13–1.28× the build time; so the default, 0, does none (README, How it
+    /// works).
     pub block_split: usize,
     /// SBVH: spatial splits may add at most this fraction of the triangle count as pieces
     /// of cut triangles (at most 4; 0 makes it a plain binned SAH build). The default,
