@@ -68,6 +68,7 @@ pub(crate) fn ploc_tree<F: Fitter>(
     tris: &[[Vec3; 3]],
     opts: &super::BuildOptions,
 ) -> BuildTree<F::Hull> {
+    // Exactly where `resplit` would return the tree untouched, with hulls unfitted.
     if opts.block_split.min(MAX_LEAVES) < 3 || tris.len() < 3 {
         return super::ploc::build(f, tris, opts);
     }
