@@ -113,6 +113,8 @@ struct Out<'a, F: Fitter> {
     n: u32,
     sizes: &'a [u32],
     max_leaves: u32,
+    /// The tree's [`BuildTree::children_first`].
+    children_first: bool,
     children: SubtreeSlots<[u32; 2]>,
     hulls: SubtreeSlots<F::Hull>,
 }
@@ -140,10 +142,11 @@ pub(crate) fn resplit<F: Fitter>(
         n: tree.n as u32,
         sizes: &sizes,
         max_leaves: max_leaves as u32,
+        children_first: tree.children_first,
         children: SubtreeSlots(tree.children.as_mut_ptr()),
         hulls: SubtreeSlots(tree.hulls.as_mut_ptr()),
     };
-    out.visit(tree.root, tree.children_first);
+    out.visit(tree.root);
     tree
 }
 
@@ -157,21 +160,21 @@ impl<F: Fitter> Out<'_, F> {
     }
 
     /// Fits the subtree at `id`, re-splitting its small subtrees; returns its shape.
-    fn visit(&self, id: u32, first: bool) -> F::Shape {
+    fn visit(&self, id: u32) -> F::Shape {
         if id < self.n {
             return self.f.leaf_shape(&self.tris[id as usize]);
         }
         // Node count 2k − 1 for k triangles.
         let leaves = self.sizes[id as usize].div_ceil(2);
         if leaves <= self.max_leaves {
-            return self.small(id, first);
+            return self.small(id);
         }
         // SAFETY: `id` is an inner id of this task's subtree.
         let [a, b] = unsafe { self.children_of(id) };
         let (sa, sb) = if self.sizes[id as usize] > PARALLEL_NODES {
-            rayon::join(|| self.visit(a, first), || self.visit(b, first))
+            rayon::join(|| self.visit(a), || self.visit(b))
         } else {
-            (self.visit(a, first), self.visit(b, first))
+            (self.visit(a), self.visit(b))
         };
         self.fit(id, [a, b], sa, sb)
     }
@@ -193,7 +196,7 @@ impl<F: Fitter> Out<'_, F> {
     }
 
     /// Re-splits the subtree at `id` (at most `max_leaves` triangles) and fits it.
-    fn small(&self, id: u32, first: bool) -> F::Shape {
+    fn small(&self, id: u32) -> F::Shape {
         let mut w = Work {
             items: [Item::default(); MAX_LEAVES],
             sorted: [[0; MAX_LEAVES]; 3],
@@ -233,7 +236,7 @@ impl<F: Fitter> Out<'_, F> {
         // have larger ids than their children, else descending. Either way the root
         // keeps its id (the largest or smallest of its subtree).
         w.ids[..k].sort_unstable();
-        if !first {
+        if !self.children_first {
             w.ids[..k].reverse();
         }
         // Each axis's order of the items by centroid (ties by id), sorted once here and
