@@ -41,13 +41,14 @@ fn main() {
         inner += area(lo, hi);
     }
     println!(
-        "{} {}+{}: {} inner nodes ({:.1} children each), {blocks} leaf blocks ({:.1} % \
-         filled); SAH (Embree's convention) {:.3} = inner {:.3} + leaves {:.3}",
+        "{} {}+{}: {} inner nodes ({:.1} children each, {} rotated), {blocks} leaf blocks \
+         ({:.1} % filled); SAH (Embree's convention) {:.3} = inner {:.3} + leaves {:.3}",
         a[0],
         a[1],
         a[2],
         w.nodes.len(),
         w.stats().mean_children,
+        w.stats().rotated_nodes,
         100.0 * tris as f64 / (LANES * blocks) as f64,
         (inner + leaves) / root,
         inner / root,
