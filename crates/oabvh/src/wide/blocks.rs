@@ -92,7 +92,7 @@ impl TriBlock {
             let lane = edge.trailing_zeros() as usize;
             edge &= edge - 1;
             if let Some(tri) = b.get(lane) {
-                if let Some(t) = intersect_triangle(r, &tri, tmax) {
+                if let Some(t) = on_an_edge(r.ray, &tri, tmax) {
                     hit |= 1 << lane;
                     ts[lane] = t;
                 }
@@ -100,6 +100,16 @@ impl TriBlock {
         }
         (hit, ts)
     }
+}
+
+/// The scalar test of a lane whose edge function is exactly zero, with the ray prepared
+/// anew (the same constants, computed the same way): kept out of line, so that the
+/// block test's callers need not keep a whole [`PreparedRay`] in memory for it (the ray
+/// is passed by value: a reference into the prepared one would pin all of it there).
+#[cold]
+#[inline(never)]
+fn on_an_edge(ray: crate::geom::Ray, tri: &[Vec3; 3], tmax: f32) -> Option<f32> {
+    intersect_triangle(&PreparedRay::new(&ray), tri, tmax)
 }
 
 /// Lanes of a leaf's block `k` (counting from 0) that hold its triangles, for a leaf of

@@ -18,6 +18,7 @@ use crate::geom::{slab_pad, Hit, PreparedRay, Ray};
 use crate::traverse::{Closest, Counters, Stack};
 use glam::Vec3A;
 use std::mem::MaybeUninit;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// The identity's columns, for the axis aligned traversal (which never reads them).
 const AXES: FrameColumns = [Vec3A::X, Vec3A::Y, Vec3A::Z];
@@ -533,7 +534,8 @@ fn traverse<
     pad: f32,
     out: &mut Counters,
 ) -> Option<Option<Hit>> {
-    // Counted locally, so the counts stay in registers, and added to `out` at the end.
+    // Counted locally, so the counts stay in registers, and added to `out` at the end
+    // (only with `COUNT`: without, `out` is a scratch value nobody reads).
     let mut c = Counters {
         rays: 1,
         ..Counters::default()
@@ -565,7 +567,9 @@ fn traverse<
     let cols = if ROTATE { &w.frames[0] } else { &AXES };
     let (mask, near) = test_node::<ROTATE, AVX>(root_node, cols, &l, ray.tmax);
     if mask == 0 {
-        out.add(&c);
+        if COUNT {
+            out.add(&c);
+        }
         return Some(None);
     }
     let r = &PreparedRay::new(ray).with_pad(pad);
@@ -615,7 +619,9 @@ fn traverse<
                 hit &= hit - 1;
                 let prim = w.prim_ids[b * LANES + lane];
                 if ANY {
-                    out.add(&c);
+                    if COUNT {
+                        out.add(&c);
+                    }
                     return Some(Some(Hit { prim, t: ts[lane] }));
                 }
                 best.offer(prim, ts[lane], &c);
@@ -623,18 +629,56 @@ fn traverse<
         }
     }
     let hit = best.finish(&mut c);
-    out.add(&c);
+    if COUNT {
+        out.add(&c);
+    }
     Some(hit)
 }
 
-/// Whether the traversal may use AVX2 where the CPU has it (see [`set_avx`]).
-static AVX_ALLOWED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
+/// Whether the traversal takes the AVX2 path: [`AVX_UNKNOWN`] until [`set_avx`] or the
+/// first ray settles it, so that a ray reads one byte instead of the CPU's feature flags.
+static AVX_PATH: AtomicU8 = AtomicU8::new(AVX_UNKNOWN);
+const AVX_UNKNOWN: u8 = 0;
+const AVX_ON: u8 = 1;
+const AVX_OFF: u8 = 2;
+
+/// Whether the CPU has what the AVX2 path needs.
+fn cpu_has_avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::is_x86_feature_detected!("avx2")
+        && std::is_x86_feature_detected!("fma")
+        && std::is_x86_feature_detected!("popcnt");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
 
 /// Lets the wide traversal use AVX2 and FMA where the CPU has them (the default) or keeps
 /// it to the SSE baseline, for tests and comparisons: both return the same hits; the
 /// counts differ only where a grazing ray enters a box one path's rounding skips.
 pub fn set_avx(allowed: bool) {
-    AVX_ALLOWED.store(allowed, std::sync::atomic::Ordering::Relaxed);
+    let path = if allowed && cpu_has_avx() {
+        AVX_ON
+    } else {
+        AVX_OFF
+    };
+    AVX_PATH.store(path, Ordering::Relaxed);
+}
+
+#[cfg(target_arch = "x86_64")]
+/// Whether to take the AVX2 path: [`AVX_PATH`], settled on first use unless
+/// [`set_avx`] settled it first (whose choice a ray settling it at once does not undo).
+#[inline(always)]
+fn avx_path() -> bool {
+    match AVX_PATH.load(Ordering::Relaxed) {
+        AVX_ON => true,
+        AVX_OFF => false,
+        _ => {
+            let path = if cpu_has_avx() { AVX_ON } else { AVX_OFF };
+            let _ =
+                AVX_PATH.compare_exchange(AVX_UNKNOWN, path, Ordering::Relaxed, Ordering::Relaxed);
+            AVX_PATH.load(Ordering::Relaxed) == AVX_ON
+        }
+    }
 }
 
 /// The traversal compiled for AVX2, FMA and POPCNT (the node test on eight lanes at once;
@@ -664,18 +708,18 @@ fn traverse_avx<const ROTATE: bool, const ANY: bool, const COUNT: bool>(
 }
 
 impl WideBvh {
+    /// The AVX2 traversal where it runs, else [`WideBvh::baseline`]. Kept small, so that
+    /// a ray on the AVX2 path does not pay the baseline's frame (the registers it saves,
+    /// its stack): 17 fewer instructions per ray (callgrind, sponza's diffuse rays).
+    #[inline(always)]
     fn dispatch<const ANY: bool, const COUNT: bool>(
         &self,
         ray: &Ray,
         c: &mut Counters,
     ) -> Option<Hit> {
         #[cfg(target_arch = "x86_64")]
-        if AVX_ALLOWED.load(std::sync::atomic::Ordering::Relaxed)
-            && std::is_x86_feature_detected!("avx2")
-            && std::is_x86_feature_detected!("fma")
-            && std::is_x86_feature_detected!("popcnt")
-        {
-            // SAFETY: the CPU was just checked to have AVX2, FMA and POPCNT.
+        if avx_path() {
+            // SAFETY: `avx_path` is true only where the CPU has AVX2, FMA and POPCNT.
             let fused = unsafe {
                 if self.rotated() {
                     traverse_avx::<true, ANY, COUNT>(self, ray, c)
@@ -687,6 +731,17 @@ impl WideBvh {
                 return hit;
             }
         }
+        self.baseline::<ANY, COUNT>(ray, c)
+    }
+
+    /// The SSE baseline traversal (CPUs without AVX2, [`set_avx`]`(false)`, rays too far
+    /// from the scene for the fused test).
+    #[inline(never)]
+    fn baseline<const ANY: bool, const COUNT: bool>(
+        &self,
+        ray: &Ray,
+        c: &mut Counters,
+    ) -> Option<Hit> {
         let pad = slab_pad(ray.origin, &self.bounds);
         let fixed = if self.rotated() {
             traverse::<FixedStack, true, ANY, false, COUNT>(self, ray, pad, c)
