@@ -664,9 +664,10 @@ pub fn set_avx(allowed: bool) {
     AVX_PATH.store(path, Ordering::Relaxed);
 }
 
+/// Whether to take the AVX2 path: [`AVX_PATH`], settled by the first ray unless
+/// [`set_avx`] settled it before (a compare-exchange, so a ray racing a `set_avx` never
+/// overwrites its choice).
 #[cfg(target_arch = "x86_64")]
-/// Whether to take the AVX2 path: [`AVX_PATH`], settled on first use unless
-/// [`set_avx`] settled it first (whose choice a ray settling it at once does not undo).
 #[inline(always)]
 fn avx_path() -> bool {
     match AVX_PATH.load(Ordering::Relaxed) {
