@@ -305,7 +305,8 @@ fn main() {
         Some(_) => fail("--builds takes a count from 1 to 100".into()),
     };
     let chart_path = take("--chart").unwrap_or_else(|| "peers.png".into());
-    // Only the tracers whose label contains this (for profiling one of them).
+    // Only the tracer labelled exactly this, or where none is, those whose label
+    // contains it (for profiling one of them: "embree high" alone, not its robust row).
     let only = take("--only");
     let passes: Option<usize> = match take("--passes").map(|s| s.parse::<usize>()) {
         None => None,
@@ -474,9 +475,17 @@ fn main() {
         // builds too go in rounds, each building every tracer once, so that this
         // machine's drift (a build's time swings by tens of per cent here, the first in a
         // process most, its pages new) reaches them alike; each tracer's median counts.
+        let exact = only
+            .as_ref()
+            .is_some_and(|o| tracers.iter().any(|(label, _)| label == o));
         let chosen: Vec<(&str, Make)> = tracers
             .into_iter()
-            .filter(|(label, _)| only.as_ref().is_none_or(|o| label.contains(o.as_str())))
+            .filter(|(label, _)| {
+                only.as_ref().is_none_or(|o| match exact {
+                    true => label == o,
+                    false => label.contains(o.as_str()),
+                })
+            })
             .collect();
         let mut times = vec![Vec::with_capacity(builds); chosen.len()];
         let mut made: Vec<Option<Box<dyn Tracer>>> = chosen.iter().map(|_| None).collect();
