@@ -481,9 +481,12 @@ fn main() {
         let chosen: Vec<(&str, Make)> = tracers
             .into_iter()
             .filter(|(label, _)| {
-                only.as_ref().is_none_or(|o| match exact {
-                    true => label == o,
-                    false => label.contains(o.as_str()),
+                only.as_ref().is_none_or(|o| {
+                    if exact {
+                        label == o
+                    } else {
+                        label.contains(o.as_str())
+                    }
                 })
             })
             .collect();

@@ -40,6 +40,7 @@ fn main() {
         }
         inner += area(lo, hi);
     }
+    let stats = w.stats();
     println!(
         "{} {}+{}: {} inner nodes ({:.1} children each, {} rotated), {blocks} leaf blocks \
          ({:.1} % filled); SAH (Embree's convention) {:.3} = inner {:.3} + leaves {:.3}",
@@ -47,8 +48,8 @@ fn main() {
         a[1],
         a[2],
         w.nodes.len(),
-        w.stats().mean_children,
-        w.stats().rotated_nodes,
+        stats.mean_children,
+        stats.rotated_nodes,
         100.0 * tris as f64 / (LANES * blocks) as f64,
         (inner + leaves) / root,
         inner / root,

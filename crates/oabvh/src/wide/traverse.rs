@@ -675,9 +675,11 @@ fn avx_path() -> bool {
         AVX_OFF => false,
         _ => {
             let path = if cpu_has_avx() { AVX_ON } else { AVX_OFF };
-            let _ =
-                AVX_PATH.compare_exchange(AVX_UNKNOWN, path, Ordering::Relaxed, Ordering::Relaxed);
-            AVX_PATH.load(Ordering::Relaxed) == AVX_ON
+            // Where `set_avx` got there first, its choice stands.
+            let settled = AVX_PATH
+                .compare_exchange(AVX_UNKNOWN, path, Ordering::Relaxed, Ordering::Relaxed)
+                .unwrap_or_else(|chosen| chosen);
+            settled == AVX_ON
         }
     }
 }
