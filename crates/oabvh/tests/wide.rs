@@ -104,13 +104,14 @@ fn validation_catches_a_shrunk_box() {
     let mesh = repo_mesh("teapot.obj");
     for hull in [HullKind::Obb, HullKind::Aabb] {
         let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
-        let mut w = WideBvh::from_bvh(&bvh).unwrap();
+        let w = WideBvh::from_bvh(&bvh).unwrap();
         w.validate().unwrap();
-        let (lo, hi) = w.nodes[3].child_bounds(0);
+        let mut p = w.into_parts();
+        let (lo, hi) = p.nodes[3].child_bounds(0);
         assert!(lo.cmple(hi).all());
-        let shrunk = w.nodes[3].plane(4, 0) - 0.01 * (hi.y - lo.y).max(1e-3);
-        w.nodes[3].set_plane(4, 0, shrunk);
-        let e = w.validate().unwrap_err();
+        let shrunk = p.nodes[3].plane(4, 0) - 0.01 * (hi.y - lo.y).max(1e-3);
+        p.nodes[3].set_plane(4, 0, shrunk);
+        let e = WideBvh::from_parts(p).unwrap_err();
         assert!(e.contains("wide node 3: child 0's box"), "{e}");
     }
 }
@@ -122,22 +123,23 @@ fn validation_catches_a_shrunk_box() {
 fn validation_catches_a_box_in_an_unused_lane() {
     let mesh = repo_mesh("teapot.obj");
     let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Aabb)).unwrap();
-    let mut w = WideBvh::from_bvh(&bvh).unwrap();
+    let w = WideBvh::from_bvh(&bvh).unwrap();
     w.validate().unwrap();
-    let (i, n) = w
+    let mut p = w.into_parts();
+    let (i, n) = p
         .nodes
         .iter()
         .enumerate()
         .find(|(_, n)| n.len < oabvh::wide::WIDTH as u32)
         .expect("some node has fewer than eight children");
     let lane = n.len as usize;
-    for p in 0..6 {
-        assert!(n.plane(p, lane).is_nan(), "node {i} lane {lane} plane {p}");
+    for q in 0..6 {
+        assert!(n.plane(q, lane).is_nan(), "node {i} lane {lane} plane {q}");
     }
-    for p in 0..6 {
-        w.nodes[i].set_plane(p, lane, 0.0);
+    for q in 0..6 {
+        p.nodes[i].set_plane(q, lane, 0.0);
     }
-    let e = w.validate().unwrap_err();
+    let e = WideBvh::from_parts(p).unwrap_err();
     assert!(
         e.contains(&format!("wide node {i}: unused lane {lane}")),
         "{e}"
@@ -152,9 +154,9 @@ fn validation_catches_missing_frames() {
     let bvh = build(&roof, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
     let w = WideBvh::from_bvh(&bvh).unwrap();
     assert!(w.rotated() && w.frames.len() == w.nodes.len());
-    let mut short = w.clone();
+    let mut short = w.clone().into_parts();
     short.frames.pop();
-    let e = short.validate().unwrap_err();
+    let e = WideBvh::from_parts(short).unwrap_err();
     assert!(e.contains("node frames for"), "{e}");
     let teapot = repo_mesh("teapot.obj");
     let bvh = build(&teapot, &BuildOptions::new(Builder::Ploc, HullKind::Aabb)).unwrap();
@@ -170,15 +172,15 @@ fn validation_catches_broken_blocks() {
     let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
     let w = WideBvh::from_bvh(&bvh).unwrap();
     w.validate().unwrap();
-    let mut lost = w.clone();
+    let mut lost = w.clone().into_parts();
     lost.prim_ids[0] = 1 << 30;
-    let e = lost.validate().unwrap_err();
+    let e = WideBvh::from_parts(lost).unwrap_err();
     assert!(e.contains("lane 0 has triangle number"), "{e}");
     let empty = w.prim_ids.iter().position(|&p| p == u32::MAX);
     let empty = empty.expect("some leaf leaves lanes of its last block empty");
-    let mut copied = w.clone();
+    let mut copied = w.clone().into_parts();
     copied.prim_ids[empty] = w.prim_ids[0];
-    let e = copied.validate().unwrap_err();
+    let e = WideBvh::from_parts(copied).unwrap_err();
     assert!(e.contains("beyond its leaf but is not empty"), "{e}");
 }
 
@@ -440,7 +442,7 @@ fn check_far_rays(mesh: &Mesh) {
 /// occlusion answer, and every node's tests counted once.
 #[test]
 fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
-    use oabvh::wide::{TriBlock, WideNode};
+    use oabvh::wide::{TriBlock, WideNode, WideParts};
     const DEPTH: u32 = 30;
     let tri_at = |z: f32| {
         [
@@ -508,7 +510,7 @@ fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
         }
         nodes.push(n);
     }
-    let w = WideBvh {
+    let w = WideBvh::from_parts(WideParts {
         nodes,
         prim_ids,
         blocks,
@@ -517,8 +519,8 @@ fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
         frames: Vec::new(),
         hull: HullKind::Aabb,
         pieces: Vec::new(),
-    };
-    w.validate().unwrap();
+    })
+    .unwrap();
     let ray = oabvh::Ray::new(Vec3::new(0.0, 0.0, 0.0), Vec3::Z);
     let truth = brute_hits(&mesh, &[ray])[0].expect("the ray crosses every plane");
     assert_eq!(truth.prim, prim - 1, "the deepest triangle is the nearest");

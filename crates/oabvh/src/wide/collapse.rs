@@ -13,8 +13,8 @@
 //! diffuse rays 2–13 % slower on the five shared meshes (`examples/collapse_sweep.rs`).
 
 use super::{
-    leaf_ref, FrameColumns, TriBlock, WideBvh, WideNode, WideOptions, GROUPS, LANES, MAX_LEAF,
-    MAX_TRIANGLES, WIDTH,
+    leaf_ref, FrameColumns, TriBlock, WideBvh, WideNode, WideOptions, WideParts, GROUPS, LANES,
+    MAX_LEAF, MAX_TRIANGLES, WIDTH,
 };
 use crate::bvh::{Bvh, Hulls};
 use crate::geom::rotations::{Frame, IDENTITY};
@@ -448,7 +448,7 @@ pub(super) fn collapse(bvh: &Bvh, opts: &WideOptions) -> Result<WideBvh, String>
     };
     let origin = bvh.bounds.center();
     let (nodes, frames) = fit_nodes(bvh, origin, plans, &ranges, &boxes, opts.rotation_cost);
-    Ok(WideBvh {
+    WideBvh::checked(WideParts {
         frames,
         nodes,
         pieces,

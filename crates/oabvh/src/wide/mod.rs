@@ -153,10 +153,14 @@ pub(crate) fn leaf_ref(first: u32, count: u32) -> u32 {
     LEAF | (count - 1) << FIRST_BITS | first
 }
 
-/// An 8-wide hierarchy for tracing, made from a binary [`Bvh`] by [`WideBvh::new`]. It
-/// returns exactly the hits of the binary one (and of brute force).
+/// The arrays a [`WideBvh`] is made of (SPEC.md's layout). A `WideBvh` is read through
+/// them (it dereferences to its parts) but never changed in place: the traversal indexes
+/// them unchecked, which is sound because every `WideBvh` has had its links checked (by
+/// [`WideBvh::new`], or by the full [`WideBvh::validate`] in [`WideBvh::from_parts`]).
+/// A hierarchy is changed by taking it apart ([`WideBvh::into_parts`]) and putting it
+/// together again.
 #[derive(Clone, Debug)]
-pub struct WideBvh {
+pub struct WideParts {
     /// Nodes, root first.
     pub nodes: Vec<WideNode>,
     /// Mesh triangle number of each block lane (`4·block + lane`); `u32::MAX` for lanes
@@ -176,6 +180,22 @@ pub struct WideBvh {
     /// Where the build split triangles ([`crate::Bvh::pieces`]): the piece each lane's
     /// boxes bound (`4·block + lane`; zeros in lanes without a triangle). Empty otherwise.
     pub pieces: Vec<[Vec3; 3]>,
+}
+
+/// An 8-wide hierarchy for tracing, made from a binary [`Bvh`] by [`WideBvh::new`]. It
+/// returns exactly the hits of the binary one (and of brute force). Its arrays are read
+/// through [`WideParts`], which it dereferences to.
+#[derive(Clone, Debug)]
+pub struct WideBvh {
+    parts: WideParts,
+}
+
+impl std::ops::Deref for WideBvh {
+    type Target = WideParts;
+    #[inline(always)]
+    fn deref(&self) -> &WideParts {
+        &self.parts
+    }
 }
 
 /// Summary figures of a wide hierarchy.
@@ -211,6 +231,78 @@ impl WideBvh {
     /// [`MAX_LEAF`] triangles or more than [`MAX_TRIANGLES`] triangles.
     pub fn new(bvh: &Bvh, opts: &WideOptions) -> Result<Self, String> {
         collapse::collapse(bvh, opts)
+    }
+
+    /// A hierarchy made or changed outside [`WideBvh::new`], after [`WideBvh::validate`]
+    /// has accepted it (its error otherwise).
+    pub fn from_parts(parts: WideParts) -> Result<Self, String> {
+        let w = WideBvh { parts };
+        w.check_links()?;
+        w.validate()?;
+        Ok(w)
+    }
+
+    /// The hierarchy's arrays, to change and put together again by
+    /// [`WideBvh::from_parts`].
+    pub fn into_parts(self) -> WideParts {
+        self.parts
+    }
+
+    /// The collapse's hierarchy, its links checked (a failure would be a bug of the
+    /// collapse, reported rather than traced).
+    pub(crate) fn checked(parts: WideParts) -> Result<Self, String> {
+        let w = WideBvh { parts };
+        w.check_links()
+            .map_err(|e| format!("the wide collapse made a broken hierarchy: {e}"))?;
+        Ok(w)
+    }
+
+    /// What the traversal's unchecked indexing relies on, in one pass over the nodes:
+    /// there is a root; frames are one per node or none; every block has its four
+    /// triangle numbers; every used lane's child is a node or a run of blocks in range;
+    /// every unused lane's planes are NaN (the AVX2 node test, which tests all eight
+    /// lanes, never hits one).
+    fn check_links(&self) -> Result<(), String> {
+        let (nn, nb) = (self.nodes.len(), self.blocks.len());
+        if nn == 0 {
+            return Err("no nodes".into());
+        }
+        if self.rotated() && self.frames.len() != nn {
+            return Err(format!("{} node frames for {nn} nodes", self.frames.len()));
+        }
+        if self.prim_ids.len() != nb * LANES {
+            return Err(format!(
+                "{} triangle numbers for {nb} blocks of {LANES}",
+                self.prim_ids.len()
+            ));
+        }
+        for (i, n) in self.nodes.iter().enumerate() {
+            if n.len == 0 || n.len > WIDTH as u32 {
+                return Err(format!("wide node {i}: {} children", n.len));
+            }
+            for lane in 0..WIDTH {
+                if lane >= n.len as usize {
+                    if (0..6).any(|p| !n.plane(p, lane).is_nan()) {
+                        return Err(format!(
+                            "wide node {i}: unused lane {lane} holds a box, not NaN"
+                        ));
+                    }
+                    continue;
+                }
+                match n.child(lane) {
+                    Ok(c) if c as usize >= nn => {
+                        return Err(format!("wide node {i}: child {c} out of range"));
+                    }
+                    Err((first, count)) if (first + count.div_ceil(LANES as u32)) as usize > nb => {
+                        return Err(format!(
+                            "wide node {i}: blocks from {first} for {count} triangles out of range ({nb} stored)"
+                        ));
+                    }
+                    _ => {}
+                }
+            }
+        }
+        Ok(())
     }
 
     /// [`WideBvh::new`] with default options.
@@ -394,5 +486,61 @@ impl WideBvh {
             return Err(format!("triangle {p} is in no leaf"));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::{build, BuildOptions};
+    use crate::mesh::{corrugated_roof, RoofParams};
+
+    /// The link check the unchecked traversal relies on refuses each broken link, as a
+    /// hierarchy made by the collapse (`WideBvh::checked`) or handed in whole
+    /// (`WideBvh::from_parts`): a child node or a leaf's blocks out of range, a lane
+    /// beyond a node's children holding a box, triangle numbers missing.
+    #[test]
+    fn link_check_refuses_broken_links() {
+        let roof = corrugated_roof(RoofParams::default());
+        let bvh = build(&roof, &BuildOptions::default()).unwrap();
+        let w = WideBvh::from_bvh(&bvh).unwrap();
+        let parts = w.into_parts();
+        let (i, lane_node, lane_leaf) = parts
+            .nodes
+            .iter()
+            .enumerate()
+            .find_map(|(i, n)| {
+                let lanes = 0..n.len as usize;
+                let node = lanes.clone().find(|&l| n.child(l).is_ok())?;
+                let leaf = lanes.clone().find(|&l| n.child(l).is_err())?;
+                Some((i, node, leaf))
+            })
+            .expect("some node has both a node and a leaf child");
+        let broken = |change: &dyn Fn(&mut WideParts)| {
+            let mut p = parts.clone();
+            change(&mut p);
+            let made = WideBvh::checked(p.clone()).unwrap_err();
+            let handed = WideBvh::from_parts(p).unwrap_err();
+            (made, handed)
+        };
+        let nn = parts.nodes.len() as u32;
+        let (made, handed) = broken(&|p| p.nodes[i].child[lane_node] = nn);
+        assert!(
+            made.contains("out of range") && handed.contains("out of range"),
+            "{made} / {handed}"
+        );
+        let nb = parts.blocks.len() as u32;
+        let (made, _) = broken(&|p| p.nodes[i].child[lane_leaf] = leaf_ref(nb - 1, 5));
+        assert!(made.contains("blocks from"), "{made}");
+        let (made, _) = broken(&|p| {
+            let n = &mut p.nodes[i];
+            n.len = lane_node.max(lane_leaf) as u32;
+        });
+        assert!(made.contains("unused lane"), "{made}");
+        let (made, _) = broken(&|p| {
+            p.prim_ids.pop();
+        });
+        assert!(made.contains("triangle numbers for"), "{made}");
+        assert!(WideBvh::from_parts(parts).is_ok());
     }
 }

@@ -469,7 +469,8 @@ fn descend<S: WideStack, const ROTATE: bool, const AVX: bool>(
 ) -> Option<u32> {
     // One hit child is taken without touching the stack.
     if mask & (mask - 1) == 0 {
-        return Some(n.child[mask.trailing_zeros() as usize]);
+        // `& 7`: a node's mask has bits only in its eight lanes.
+        return Some(n.child[mask.trailing_zeros() as usize & (WIDTH - 1)]);
     }
     #[cfg(target_arch = "x86_64")]
     if AVX {
@@ -588,13 +589,20 @@ fn traverse<
         let mut cur = popped;
         // Descend until a leaf.
         while cur & LEAF == 0 {
-            let n = &w.nodes[cur as usize];
+            // SAFETY (here and for the frames, blocks and triangle numbers below): every
+            // `WideBvh` has had its links checked (`WideBvh::check_links`): `cur`, a
+            // node's child reference for a lane it uses or the root, is a node; frames
+            // are one per node where rotated; a leaf's blocks are in range, with four
+            // triangle numbers each. Unchecked, as 5 % of the instructions per ray were
+            // bounds checks (callgrind, sponza's diffuse rays).
+            let n = unsafe { w.nodes.get_unchecked(cur as usize) };
             if COUNT {
                 c.node_tests += n.len as u64;
             }
             // The rotation lives apart from the node (never read for axis aligned ones).
             let cols = if ROTATE {
-                &w.frames[cur as usize]
+                // SAFETY: as above.
+                unsafe { w.frames.get_unchecked(cur as usize) }
             } else {
                 &AXES
             };
@@ -613,11 +621,14 @@ fn traverse<
             if COUNT {
                 c.tri_tests += lanes_of(k, count).count_ones() as u64;
             }
-            let (mut hit, ts) = w.blocks[b].intersect(r, best.limit());
+            // SAFETY: as above.
+            let (mut hit, ts) = unsafe { w.blocks.get_unchecked(b) }.intersect(r, best.limit());
             while hit != 0 {
-                let lane = hit.trailing_zeros() as usize;
+                // `& 3`: a block's hits have bits only in its four lanes.
+                let lane = hit.trailing_zeros() as usize & (LANES - 1);
                 hit &= hit - 1;
-                let prim = w.prim_ids[b * LANES + lane];
+                // SAFETY: as above.
+                let prim = unsafe { *w.prim_ids.get_unchecked(b * LANES + lane) };
                 if ANY {
                     if COUNT {
                         out.add(&c);
