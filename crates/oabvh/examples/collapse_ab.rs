@@ -5,12 +5,16 @@
 //! wide form's node and triangle tests per `diffuse` ray and, for the `primary` and
 //! `diffuse` sets at 256×256, the median ratio of B's tracing speed to A's (and its
 //! quartiles) over ROUNDS (default 9) passes, each timed between two of the other.
+// Only the speed comparison of what the A/B examples share.
+#[allow(dead_code)]
 mod common;
 use oabvh::{build, BuildOptions, Counters, WideBvh, WideOptions};
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
-    let path = a.first().expect("usage: collapse_ab MESH|roof [ROUNDS [A B]]");
+    let path = a
+        .first()
+        .expect("usage: collapse_ab MESH|roof [ROUNDS [A B]]");
     let rounds: usize = a
         .get(1)
         .map_or(9, |r| r.parse().expect("ROUNDS is a number"));

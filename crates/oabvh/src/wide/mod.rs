@@ -237,7 +237,6 @@ impl WideBvh {
     /// has accepted it (its error otherwise).
     pub fn from_parts(parts: WideParts) -> Result<Self, String> {
         let w = WideBvh { parts };
-        w.check_links()?;
         w.validate()?;
         Ok(w)
     }
@@ -359,20 +358,10 @@ impl WideBvh {
     /// every child box holds every vertex (of the pieces, where split) under it, exactly
     /// by its definition.
     pub fn validate(&self) -> Result<(), String> {
+        // The lengths, child counts, unused lanes and ranges first.
+        self.check_links()?;
         let nn = self.nodes.len();
         let nb = self.blocks.len();
-        if nn == 0 {
-            return Err("no nodes".into());
-        }
-        if self.rotated() && self.frames.len() != nn {
-            return Err(format!("{} node frames for {nn} nodes", self.frames.len()));
-        }
-        if self.prim_ids.len() != nb * LANES {
-            return Err(format!(
-                "{} triangle numbers for {nb} blocks of {LANES}",
-                self.prim_ids.len()
-            ));
-        }
         let split = !self.pieces.is_empty();
         if split && self.pieces.len() != self.prim_ids.len() {
             return Err(format!(
@@ -407,34 +396,21 @@ impl WideBvh {
         };
         while let Some((i, path)) = stack.pop() {
             let n = &self.nodes[i as usize];
-            if n.len == 0 || n.len > WIDTH as u32 {
-                return Err(format!("wide node {i}: {} children", n.len));
-            }
-            if let Some(lane) =
-                (n.len as usize..WIDTH).find(|&l| (0..6).any(|p| !n.plane(p, l).is_nan()))
-            {
-                return Err(format!(
-                    "wide node {i}: unused lane {lane} holds a box, not NaN"
-                ));
-            }
             for lane in 0..n.len as usize {
                 let mut sub = path.clone();
                 sub.push((i, lane));
                 match n.child(lane) {
                     Ok(c) => {
-                        if c as usize >= nn || seen_node[c as usize] {
-                            return Err(format!("wide node {i}: child {c} out of range or shared"));
+                        // In range: `check_links` saw to it.
+                        if seen_node[c as usize] {
+                            return Err(format!("wide node {i}: child {c} is shared"));
                         }
                         seen_node[c as usize] = true;
                         stack.push((c, sub));
                     }
                     Err((first, count)) => {
+                        // In range: `check_links` saw to it.
                         let range = first as usize..(first + count.div_ceil(LANES as u32)) as usize;
-                        if range.end > nb {
-                            return Err(format!(
-                                "wide node {i}: blocks {range:?} out of range ({nb} stored)"
-                            ));
-                        }
                         for (k, b) in range.clone().enumerate() {
                             if std::mem::replace(&mut seen_block[b], true) {
                                 return Err(format!("wide node {i}: block {b} is in two leaves"));

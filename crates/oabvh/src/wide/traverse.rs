@@ -593,8 +593,8 @@ fn traverse<
             // `WideBvh` has had its links checked (`WideBvh::check_links`): `cur`, a
             // node's child reference for a lane it uses or the root, is a node; frames
             // are one per node where rotated; a leaf's blocks are in range, with four
-            // triangle numbers each. Unchecked, as 5 % of the instructions per ray were
-            // bounds checks (callgrind, sponza's diffuse rays).
+            // triangle numbers each. Unchecked: the checks were 2.5–5 % of the instructions
+            // per ray (callgrind; primary and diffuse rays of sponza, curtains, the bunny).
             let n = unsafe { w.nodes.get_unchecked(cur as usize) };
             if COUNT {
                 c.node_tests += n.len as u64;
