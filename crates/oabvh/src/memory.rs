@@ -4,17 +4,21 @@
 //! megabytes (fewer page faults while they are first written, fewer TLB misses when they
 //! are read out of order).
 
-/// Asks the cache for the `bytes` bytes from `p` on. Never faults, whatever the address.
+/// Asks the cache for the `bytes` bytes from `p` on: every 64-byte line they touch, also
+/// where `p` is not at a line's start (a 36-byte triangle may span two). Never faults,
+/// whatever the address.
 #[inline(always)]
 pub(crate) fn prefetch_bytes<T>(p: *const T, bytes: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let p = p.cast::<i8>();
+        // From the start of `p`'s line (addresses formed by wrapping, never dereferenced).
+        let lead = p as usize % 64;
+        let line = p.cast::<i8>().wrapping_sub(lead);
         let mut off = 0;
-        while off < bytes {
+        while off < lead + bytes {
             // SAFETY: a prefetch is only a hint; it never faults, even on a bad address.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(off)) };
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(line.wrapping_add(off)) };
             off += 64;
         }
     }

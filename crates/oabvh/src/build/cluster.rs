@@ -125,23 +125,21 @@ impl<F: Fitter> Store<'_, F> {
         unsafe { self.f.merge(&self.shape(a), &self.shape(b)) }
     }
 
-    /// Prefetches cluster `c`'s shape if it is a merged one, else its triangle (both of
-    /// the cache lines its 36 bytes may span): clusters come in Morton order, triangles
-    /// in the file's, so a leaf's triangle is a random read of the mesh. With it, dragon's
-    /// default build took 0.82–0.85× the time (0.97× in the same comparison of the old
-    /// code with itself; sponza 0.91×), alternated in one process.
+    /// Prefetches cluster `c`'s shape if it is a merged one, else its triangle: clusters
+    /// come in Morton order, triangles in the file's, so a leaf's triangle is a random
+    /// read of the mesh. With it, dragon's default build took 0.82–0.85× the time (0.97×
+    /// in the same comparison of the old code with itself; sponza 0.91×), alternated in
+    /// one process.
     #[inline(always)]
     fn prefetch(&self, c: Cl) {
-        // Only addresses are formed (wrapping), never dereferenced.
         if c.id as usize >= self.tris.len() {
+            // Only an address is formed (wrapping), never dereferenced.
             crate::memory::prefetch_bytes(
                 self.merged.0.wrapping_add(c.shape as usize).cast_const(),
                 std::mem::size_of::<F::Shape>(),
             );
         } else {
-            let t = self.tris.as_ptr().wrapping_add(c.id as usize).cast::<u8>();
-            crate::memory::prefetch_bytes(t, 1);
-            crate::memory::prefetch_bytes(t.wrapping_add(std::mem::size_of::<[Vec3; 3]>() - 1), 1);
+            crate::memory::prefetch(&self.tris[c.id as usize]);
         }
     }
 
