@@ -7,16 +7,20 @@
 //! tracer once) and traces every
 //! ray closest-hit on one thread (timed: the fastest pass of five rounds, each round timing
 //! every tracer in turn, so the machine's drift reaches them alike); every
-//! tracer's hits are checked against oabvh's, which equal brute force exactly. One
-//! Markdown table on stdout, and a bar chart of the `diffuse` rates as PNG.
+//! tracer's hits are checked against oabvh's, which equal brute force exactly; each
+//! tracer's memory beyond the mesh is reported beside its build time. One Markdown table
+//! on stdout, and a bar chart of the `diffuse` rates as PNG.
 
 use oabvh::rays::{standard_rays, RAY_SETS};
 use oabvh::{build, BuildOptions, Builder, ClusterBy, HullKind, Mesh, Ray};
+use std::sync::atomic::{AtomicIsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// A built tracer: answers closest-hit queries as (triangle, t).
 trait Tracer {
     fn closest(&self, ray: &Ray) -> Option<(u32, f32)>;
+    /// Bytes it holds beyond the mesh: its hierarchy and the triangle data it traces.
+    fn bytes(&self) -> usize;
 }
 
 struct Oabvh(oabvh::WideBvh);
@@ -25,10 +29,20 @@ impl Tracer for Oabvh {
     fn closest(&self, r: &Ray) -> Option<(u32, f32)> {
         self.0.intersect(r).map(|h| (h.prim, h.t))
     }
+    fn bytes(&self) -> usize {
+        self.0.stats().bytes
+    }
 }
+
+/// Bytes Embree has allocated and not yet freed, as its device's memory monitor reports
+/// them (set in `main`).
+static EMBREE_LIVE: AtomicIsize = AtomicIsize::new(0);
 
 struct Embree {
     scene: embree3::Scene<'static>,
+    /// What its scene's commit (the build) allocated and kept: the hierarchy and its leaf
+    /// triangles, the geometry's buffers (the mesh) excluded.
+    bytes: usize,
 }
 
 impl Tracer for Embree {
@@ -42,6 +56,9 @@ impl Tracer for Embree {
         ));
         self.scene.intersect(&mut ctx, &mut rh);
         rh.hit.is_valid().then_some((rh.hit.primID, rh.ray.tfar))
+    }
+    fn bytes(&self) -> usize {
+        self.bytes
     }
 }
 
@@ -91,8 +108,11 @@ fn embree(
     g.set_build_quality(quality);
     let g = g.commit();
     scene.attach_geometry(&g);
+    // Builds run one at a time, so what the commit leaves allocated is this scene's.
+    let before = EMBREE_LIVE.load(Ordering::SeqCst);
     scene.commit();
-    Embree { scene }
+    let bytes = (EMBREE_LIVE.load(Ordering::SeqCst) - before).max(0) as usize;
+    Embree { scene, bytes }
 }
 
 struct Obvhs {
@@ -127,6 +147,14 @@ impl Tracer for Obvhs {
             ObvhsKind::Cw(b) => b.primitive_indices[hit.primitive_id as usize],
         };
         Some((prim, hit.t))
+    }
+    fn bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        let bvh = match &self.kind {
+            ObvhsKind::Bvh2(b) => size_of_val(&b.nodes[..]) + size_of_val(&b.primitive_indices[..]),
+            ObvhsKind::Cw(b) => size_of_val(&b.nodes[..]) + size_of_val(&b.primitive_indices[..]),
+        };
+        bvh + size_of_val(&self.tris[..])
     }
 }
 
@@ -337,14 +365,18 @@ fn main() {
         embree3::Device::new()
     }
     .expect("embree device");
+    device.set_memory_monitor_function(|bytes, _| {
+        EMBREE_LIVE.fetch_add(bytes, Ordering::SeqCst);
+        true
+    });
     let mut rows = Vec::new();
     let mut failed = false;
     println!(
         "SPEC.md ray sets at {res}x{res}; builds on all {} threads (median of {builds}); tracing on one thread.\n",
         rayon::current_num_threads()
     );
-    println!("| mesh | tracer | build ms | primary Mrays/s | inside Mrays/s | diffuse Mrays/s | hits agreeing |");
-    println!("|---|---|---:|---:|---:|---:|---:|");
+    println!("| mesh | tracer | build ms | memory MB | primary Mrays/s | inside Mrays/s | diffuse Mrays/s | hits agreeing |");
+    println!("|---|---|---:|---:|---:|---:|---:|---:|");
     for path in &args {
         let mesh = Mesh::load(path).unwrap_or_else(|e| fail(e.to_string()));
         let name = std::path::Path::new(path)
@@ -517,14 +549,15 @@ fn main() {
                 }
             }
         }
-        for ((label, build_ms, _, agree), best) in built.iter().zip(&fastest) {
+        for ((label, build_ms, tracer, agree), best) in built.iter().zip(&fastest) {
             let mrays: Vec<f64> = best
                 .iter()
                 .zip(&sets)
                 .map(|(t, s)| s.len() as f64 / t / 1e6)
                 .collect();
             println!(
-                "| {name} | {label} | {build_ms:.1} | {:.2} | {:.2} | {:.2} | {:.3} % |",
+                "| {name} | {label} | {build_ms:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.3} % |",
+                tracer.bytes() as f64 / 1e6,
                 mrays[0],
                 mrays[1],
                 mrays[2],

@@ -159,8 +159,8 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
             a.tuning.block_split
         );
         println!();
-        println!("| mesh | triangles | builder+hull | build ms | SAH cost | set | rays | node tests | tri tests | Mrays/s 1 thread | Mrays/s {threads} threads |");
-        println!("|---|---:|---|---:|---:|---|---:|---:|---:|---:|---:|");
+        println!("| mesh | triangles | builder+hull | build ms | SAH cost | memory MB | set | rays | node tests | tri tests | Mrays/s 1 thread | Mrays/s {threads} threads |");
+        println!("|---|---:|---|---:|---:|---:|---|---:|---:|---:|---:|---:|");
     }
     for path in &a.meshes {
         let mesh = load_mesh(path)?;
@@ -210,6 +210,12 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                     None => Tracer::Binary(&bvh),
                 };
                 let stats = bvh.stats();
+                // What is traced holds its own copies of the triangles, so this is all
+                // it needs beyond the mesh.
+                let memory_bytes = match &wide {
+                    Some(w) => w.stats().bytes,
+                    None => stats.bytes,
+                };
                 // The ray sets are exact (hits equal brute force), so they are made once
                 // per mesh, with the first hierarchy.
                 let sets = sets.get_or_insert_with(|| {
@@ -227,8 +233,8 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                     );
                     if !a.json {
                         println!(
-                            "| {name} | {} | {builder}+{hull} | {build_ms:.1} | {:.2} | {set} | {} | {nt:.2} | {tt:.2} | {:.2} | {:.2} |",
-                            stats.triangles, stats.sah_cost, r.count, r.mrays_1, r.mrays_all
+                            "| {name} | {} | {builder}+{hull} | {build_ms:.1} | {:.2} | {:.2} | {set} | {} | {nt:.2} | {tt:.2} | {:.2} | {:.2} |",
+                            stats.triangles, stats.sah_cost, memory_bytes as f64 / 1e6, r.count, r.mrays_1, r.mrays_all
                         );
                     }
                     rays.insert(
@@ -260,6 +266,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                     "collapse_ms": collapse_ms,
                     "traversal": a.traversal.json_name(),
                     "sah_cost": stats.sah_cost,
+                    "memory_bytes": memory_bytes,
                     "threads": threads,
                     "res": a.res,
                     "rays": Value::Object(rays),

@@ -735,6 +735,14 @@ fn bench_json_has_the_spec_keys_and_true_counts() {
         }
         assert_eq!(e["triangles"], 992);
         assert!(e["references"].as_u64().is_some_and(|r| r >= 992), "{e}");
+        // Every triangle's corners and number are stored at least once (40 bytes), and
+        // no layout needs a kilobyte per triangle.
+        assert!(
+            e["memory_bytes"]
+                .as_u64()
+                .is_some_and(|b| (40 * 992..1000 * 992).contains(&b)),
+            "{e}"
+        );
         for set in ["primary", "inside", "diffuse"] {
             let r = &e["rays"][set];
             for k in [
@@ -767,6 +775,7 @@ fn bench_json_has_the_spec_keys_and_true_counts() {
         .find(|e| e["builder"] == "sah" && e["hull"] == "aabb")
         .unwrap();
     assert_eq!(e["traversal"], "wide8");
+    assert_eq!(e["memory_bytes"], wide.stats().bytes);
     assert_eq!(
         e["rays"]["inside"]["node_tests_per_ray"].as_f64().unwrap(),
         c.node_tests_per_ray()
@@ -796,6 +805,7 @@ fn bench_json_has_the_spec_keys_and_true_counts() {
         bvh.intersect_with(r, Default::default(), &mut c);
     }
     assert_eq!(v[0]["traversal"], "binary");
+    assert_eq!(v[0]["memory_bytes"], bvh.stats().bytes);
     assert_eq!(
         v[0]["rays"]["inside"]["node_tests_per_ray"]
             .as_f64()

@@ -148,6 +148,10 @@ pub struct BvhStats {
     pub depth: usize,
     /// SAH cost with C_node = C_tri = 1 (SPEC.md).
     pub sah_cost: f64,
+    /// Bytes of its arrays as traced (nodes, hulls, triangle numbers, stored triangles
+    /// and pieces; lengths, not capacities): what it needs beyond the mesh, which tracing
+    /// never reads.
+    pub bytes: usize,
 }
 
 impl Bvh {
@@ -254,7 +258,21 @@ impl Bvh {
             leaves: self.nodes.iter().filter(|n| n.is_leaf()).count(),
             depth: depths.iter().copied().max().unwrap_or(0) as usize,
             sah_cost: self.sah_cost(),
+            bytes: self.bytes(),
         }
+    }
+
+    /// [`BvhStats::bytes`].
+    fn bytes(&self) -> usize {
+        use std::mem::size_of;
+        let hulls = match &self.hulls {
+            Hulls::Aabb(v) => v.len() * size_of::<Aabb>(),
+            Hulls::Obb(v) => v.len() * size_of::<Obb>(),
+        };
+        self.nodes.len() * size_of::<Node>()
+            + hulls
+            + self.prim_ids.len() * size_of::<u32>()
+            + (self.triangles.len() + self.pieces.len()) * size_of::<[Vec3; 3]>()
     }
 
     /// Checks the hierarchy against its mesh: every child and triangle index in range,

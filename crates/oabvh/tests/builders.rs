@@ -326,3 +326,23 @@ fn clustering_by_boxes_fits_oriented_hulls_to_the_box_tree() {
         }
     }
 }
+
+/// A hierarchy's bytes: with one triangle per leaf and no split triangles, 2n − 1 nodes
+/// (8 bytes each) with as many hulls, and n triangle numbers and triangles (4 + 36
+/// bytes); the wide form's at least the corners and number of every triangle.
+#[test]
+fn stats_count_the_bytes_of_every_array() {
+    use std::mem::size_of;
+    let m = random_soup(500, 3, 1.0, 0.2);
+    for (hull, hull_bytes) in [
+        (HullKind::Aabb, size_of::<oabvh::Aabb>()),
+        (HullKind::Obb, size_of::<oabvh::Obb>()),
+    ] {
+        let bvh = build(&m, &BuildOptions::new(Builder::Sah, hull)).unwrap();
+        let s = bvh.stats();
+        assert_eq!((s.triangles, s.nodes), (500, 999));
+        assert_eq!(s.bytes, 999 * (8 + hull_bytes) + 500 * (4 + 36), "{hull}");
+        let w = oabvh::WideBvh::from_bvh(&bvh).unwrap().stats();
+        assert!(w.bytes >= 500 * 40, "{hull}: {} bytes", w.bytes);
+    }
+}
