@@ -658,7 +658,10 @@ fn cpu_has_avx() -> bool {
     #[cfg(target_arch = "x86_64")]
     return std::is_x86_feature_detected!("avx2")
         && std::is_x86_feature_detected!("fma")
-        && std::is_x86_feature_detected!("popcnt");
+        && std::is_x86_feature_detected!("popcnt")
+        && std::is_x86_feature_detected!("bmi1")
+        && std::is_x86_feature_detected!("bmi2")
+        && std::is_x86_feature_detected!("lzcnt");
     #[cfg(not(target_arch = "x86_64"))]
     false
 }
@@ -695,15 +698,18 @@ fn avx_path() -> bool {
     }
 }
 
-/// The traversal compiled for AVX2, FMA and POPCNT (the node test on eight lanes at once;
-/// POPCNT counts the hit children in one instruction instead of six). The
+/// The traversal compiled for AVX2, FMA, POPCNT and BMI (the node test on eight lanes at
+/// once; POPCNT counts the hit children in one instruction instead of six; BMI clears a
+/// mask's lowest bit in one and shifts by any register: 1.0–1.7 % fewer instructions per
+/// ray, callgrind, sponza, curtains and the bunny, primary and diffuse; every CPU with
+/// AVX2 has BMI1, BMI2 and LZCNT, and one reported without them takes the baseline). The
 /// ray is prepared within this function (by the inlined [`traverse`], after the root's
 /// test) rather than by the caller, so that its constants stay in this function's
 /// registers and stack instead of being built and copied through two calls (55–75
 /// fewer instructions per ray in callgrind). `None` for a ray too far from the scene
 /// for the fused test (see [`FMA_REACH`]), which the baseline then traces.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,popcnt")]
+#[target_feature(enable = "avx2,fma,popcnt,bmi1,bmi2,lzcnt")]
 fn traverse_avx<const ROTATE: bool, const ANY: bool, const COUNT: bool>(
     w: &WideBvh,
     ray: &Ray,
@@ -733,7 +739,7 @@ impl WideBvh {
     ) -> Option<Hit> {
         #[cfg(target_arch = "x86_64")]
         if avx_path() {
-            // SAFETY: `avx_path` is true only where the CPU has AVX2, FMA and POPCNT.
+            // SAFETY: `avx_path` is true only where the CPU has AVX2, FMA, POPCNT, BMI1, BMI2 and LZCNT.
             let fused = unsafe {
                 if self.rotated() {
                     traverse_avx::<true, ANY, COUNT>(self, ray, c)
