@@ -1,6 +1,6 @@
 //! Traces one standard ray set through the default hierarchy's wide form, for profilers:
 //! `valgrind --tool=callgrind --toggle-collect='*trace_all*'
-//! target/release/examples/trace_profile MESH SET RES` (SET `primary`, `inside` or
+//! target/release/examples/trace_profile MESH SET RES` (MESH a file or `roof`; SET `primary`, `inside` or
 //! `diffuse`; RES 64 unless given); a fourth argument, PASSES, times that many passes and
 //! prints the median and best speed.
 use oabvh::rays::standard_rays;
@@ -13,7 +13,12 @@ fn trace_all(w: &WideBvh, rays: &[Ray]) -> usize {
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
-    let mesh = Mesh::load(&a[0]).unwrap_or_else(|e| panic!("{e}"));
+    // "roof": the generated corrugated roof (thin slanted strips).
+    let mesh = if a[0] == "roof" {
+        oabvh::mesh::corrugated_roof(Default::default())
+    } else {
+        Mesh::load(&a[0]).unwrap_or_else(|e| panic!("{e}"))
+    };
     let set = a.get(1).map_or("diffuse", |s| s.as_str());
     let res: u32 = a.get(2).map_or(64, |r| r.parse().unwrap());
     let b = build(&mesh, &BuildOptions::default()).unwrap();

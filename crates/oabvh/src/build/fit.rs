@@ -213,12 +213,28 @@ fn box_half_area(lo: Vec3, hi: Vec3) -> f32 {
     e.x * e.y + e.y * e.z + e.z * e.x
 }
 
-/// The triangle's own frame: x along its longest edge, z along its normal.
+/// The triangle's own frame: z along its normal, x along its longest edge — or, where it
+/// has a right angle, along the longer of the two edges at that angle. Every edge whose
+/// ends both have angles of at most 90° bounds the triangle in a rectangle of the least
+/// area (twice the triangle's), so the choice costs the leaf nothing; but the two halves
+/// of a rectangle (architecture's walls and floors, turned by any rotation) then share
+/// the rectangle's own frame, in which their parent's box is the rectangle, where the
+/// frame of their shared longest edge, the diagonal, gave it twice the area.
 fn triangle_frame(t: &[Vec3; 3]) -> Option<Frame> {
     let e = [t[1] - t[0], t[2] - t[1], t[0] - t[2]];
-    let i = (0..3)
-        .max_by(|&a, &b| e[a].length_squared().total_cmp(&e[b].length_squared()))
+    let len2 = e.map(|v| v.length_squared());
+    let mut i = (0..3)
+        .max_by(|&a, &b| len2[a].total_cmp(&len2[b]))
         .unwrap_or(0);
+    // Edges p and q meet at a corner; |cos| below 1e-4 there is a right angle.
+    for p in 0..3 {
+        let q = (p + 1) % 3;
+        let c = e[p].dot(e[q]);
+        if c * c < 1e-8 * len2[p] * len2[q] {
+            i = if len2[p] >= len2[q] { p } else { q };
+            break;
+        }
+    }
     let x = e[i].try_normalize()?;
     let z = e[0].cross(e[1]).try_normalize()?;
     let y = z.cross(x).try_normalize()?;
@@ -362,6 +378,44 @@ mod tests {
                 )
             };
             assert_eq!(bits(&grown), bits(&merged));
+        }
+    }
+
+    /// The two halves of a rectangle turned away from every fixed rotation take the
+    /// rectangle's frame, so their parent's box is the rectangle itself (in the frame of
+    /// their shared diagonal it had twice the area), and a right triangle's own box is
+    /// still the least rectangle about it.
+    #[test]
+    fn halves_of_a_turned_rectangle_share_its_frame() {
+        let f = ObbFitter::new(0.9);
+        for (k, angles) in [(0.5, 0.7, 0.3), (1.0, 0.4, 0.6), (0.2, 1.3, 2.1)]
+            .into_iter()
+            .enumerate()
+        {
+            let q = glam::Quat::from_euler(glam::EulerRot::XYZ, angles.0, angles.1, angles.2);
+            let (a, b) = (3.0, 1.0 + k as f32);
+            let p = [(0.0, 0.0), (a, 0.0), (a, b), (0.0, b)].map(|(x, y)| q * Vec3::new(x, y, 0.0));
+            let (t1, t2) = ([p[0], p[1], p[2]], [p[0], p[2], p[3]]);
+            let (h1, h2) = (f.leaf_hull(&t1), f.leaf_hull(&t2));
+            // A flat box a × b has the surface area 2ab.
+            for h in [&h1, &h2] {
+                assert!(
+                    (h.surface_area() - 2.0 * a * b).abs() < 1e-4 * a * b,
+                    "{angles:?}: {h:?}"
+                );
+            }
+            let m = f.merge(&f.leaf_shape(&t1), &f.leaf_shape(&t2));
+            let child = |hull, tri| Child {
+                hull,
+                tri: Some(tri),
+            };
+            let parent = f.parent_hull(&m, child(&h1, &t1), child(&h2, &t2));
+            assert!(
+                (parent.surface_area() - 2.0 * a * b).abs() < 1e-4 * a * b,
+                "{angles:?}: parent {} against {}",
+                parent.surface_area(),
+                2.0 * a * b
+            );
         }
     }
 }
