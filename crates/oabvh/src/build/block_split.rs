@@ -54,6 +54,12 @@ impl<F: Fitter> Fitter for ShapesOnly<'_, F> {
     fn bounds(&self, shape: &F::Shape) -> Aabb {
         self.0.bounds(shape)
     }
+    fn split_frame(&self, shapes: &[F::Shape], slots: &[usize]) -> usize {
+        self.0.split_frame(shapes, slots)
+    }
+    fn split_bounds(&self, shape: &F::Shape, frame: usize) -> Aabb {
+        self.0.split_bounds(shape, frame)
+    }
     fn parent_hull(&self, _: &F::Shape, _: Child<F::Hull>, _: Child<F::Hull>) -> F::Hull {
         F::Hull::default()
     }

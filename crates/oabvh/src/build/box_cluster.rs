@@ -176,7 +176,7 @@ pub(crate) fn cluster<F: Fitter>(
             })
             .collect();
         let mut items: Vec<Item> = (0..m)
-            .map(|i| Item::of(f, &shapes[i], ids[i], i as u32, count[ids[i] as usize]))
+            .map(|i| Item::of(f, &shapes[i], ids[i], i as u32, count[ids[i] as usize], 0))
             .collect();
         split_top(
             f,

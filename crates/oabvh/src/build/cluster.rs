@@ -610,22 +610,32 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
         let count = subtree_counts(n, &children);
         // The leaves left get slots after the merged clusters', so that the split finds
         // every cluster's shape in one array.
-        let mut items = Vec::with_capacity(cls.len());
-        for c in &cls {
-            let slot = if (c.id as usize) < n {
-                merged.push(f.leaf_shape(&tris[c.id as usize]));
-                merged.len() - 1
-            } else {
-                c.shape as usize
-            };
-            items.push(Item::of(
-                f,
-                &merged[slot],
-                c.id,
-                slot as u32,
-                count[c.id as usize],
-            ));
-        }
+        let slots: Vec<usize> = cls
+            .iter()
+            .map(|c| {
+                if (c.id as usize) < n {
+                    merged.push(f.leaf_shape(&tris[c.id as usize]));
+                    merged.len() - 1
+                } else {
+                    c.shape as usize
+                }
+            })
+            .collect();
+        let frame = f.split_frame(&merged, &slots);
+        let mut items: Vec<Item> = cls
+            .iter()
+            .zip(&slots)
+            .map(|(c, &slot)| {
+                Item::of(
+                    f,
+                    &merged[slot],
+                    c.id,
+                    slot as u32,
+                    count[c.id as usize],
+                    frame,
+                )
+            })
+            .collect();
         let made = children.len();
         let top = items.len() - 1;
         children.resize(made + top, [0; 2]);

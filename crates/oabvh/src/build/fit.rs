@@ -2,7 +2,8 @@
 //! of merging two (the surface area of the merged hull), and the final hull of a node.
 //!
 //! For oriented boxes the shape is the cluster's exact extent in each of the fixed
-//! rotations ([`FIXED_ROTATIONS`]). Merging is a componentwise min/max, and the merge cost
+//! rotations ([`FIXED_ROTATIONS`]; the last replaced by the mesh's own frame where it has
+//! one, [`ObbFitter::for_mesh`]). Merging is a componentwise min/max, and the merge cost
 //! is the smallest surface area over those rotations: the OBB surface area over the fixed
 //! set, exact for the whole subtree, never inherited from a child. The final hull of a node
 //! also tries its children's frames (where thin slanted geometry keeps its own orientation
@@ -10,6 +11,7 @@
 //! hulls' support functions (inner nodes), and keeps the axis aligned frame unless an
 //! oriented one is clearly smaller.
 
+use crate::geom::mesh_frame::{mesh_frame, right_triangle_frame};
 use crate::geom::rotations::{fixed_frames, Frame, FIXED_ROTATIONS, IDENTITY};
 use crate::geom::{fmax, fmin, Aabb, Hull, Obb};
 use glam::{Vec3, Vec3A};
@@ -49,6 +51,17 @@ pub(crate) trait Fitter: Sync {
     }
     /// The axis aligned box of a shape.
     fn bounds(&self, shape: &Self::Shape) -> Aabb;
+    /// The frame the top split divides the clusters `shapes[slots]` in: 0, the world's,
+    /// unless the fitter has the mesh's own frame and their boxes are smaller in it
+    /// ([`ObbFitter::for_mesh`]).
+    fn split_frame(&self, _shapes: &[Self::Shape], _slots: &[usize]) -> usize {
+        0
+    }
+    /// The box of a shape in split frame `frame` ([`Fitter::split_frame`]), as an
+    /// [`Aabb`] of that frame's coordinates.
+    fn split_bounds(&self, shape: &Self::Shape, _frame: usize) -> Aabb {
+        self.bounds(shape)
+    }
     /// The final hull of a node whose subtree's shape is `merged`.
     fn parent_hull(
         &self,
@@ -159,9 +172,14 @@ impl FrameExtents {
     }
 }
 
-/// Oriented boxes fitted over the fixed rotations and the children's frames.
+/// Oriented boxes fitted over the fixed rotations (with the mesh's own frame) and the
+/// children's frames.
 pub(crate) struct ObbFitter {
-    frames: &'static [Frame; K],
+    /// The fixed rotations, the last replaced by the mesh's own frame where it has one
+    /// ([`ObbFitter::for_mesh`]).
+    frames: [Frame; K],
+    /// Whether the last frame is the mesh's own ([`ObbFitter::for_mesh`]).
+    mesh_frame: bool,
     /// `soa[a][c][k]`: component c of axis a of fixed frame k, so projecting a point on
     /// axis a of all frames is one vectorisable loop over k.
     soa: [[[f32; K]; 3]; 3],
@@ -169,8 +187,32 @@ pub(crate) struct ObbFitter {
 }
 
 impl ObbFitter {
+    /// The fitter over the fixed rotations alone (for tests of any hierarchy).
+    #[cfg(test)]
     pub fn new(keep_aabb_ratio: f32) -> Self {
-        let frames = fixed_frames();
+        Self::with_frames(*fixed_frames(), keep_aabb_ratio)
+    }
+
+    /// The fitter for `tris`: the fixed rotations, of which the last (the one the
+    /// farthest-point choice found last, the least needed) gives way to the mesh's own
+    /// frame ([`mesh_frame`]) where it has one — a building turned away from the axes —
+    /// and the top split then divides clusters by their boxes in that frame. Without
+    /// both, a turned sponza or sibenik needed 1.5–1.6× the diffuse tests per ray of the
+    /// unturned one (the same rays, turned with it); with them 1.01–1.07×
+    /// (`examples/turned_mesh.rs`).
+    pub fn for_mesh(tris: &[[Vec3; 3]], keep_aabb_ratio: f32) -> Self {
+        let mut frames = *fixed_frames();
+        let found = mesh_frame(tris);
+        if let Some(f) = found {
+            frames[K - 1] = f;
+        }
+        Self {
+            mesh_frame: found.is_some(),
+            ..Self::with_frames(frames, keep_aabb_ratio)
+        }
+    }
+
+    fn with_frames(frames: [Frame; K], keep_aabb_ratio: f32) -> Self {
         let mut soa = [[[0f32; K]; 3]; 3];
         for (k, f) in frames.iter().enumerate() {
             for a in 0..3 {
@@ -181,6 +223,7 @@ impl ObbFitter {
         }
         Self {
             frames,
+            mesh_frame: false,
             soa,
             keep_aabb_ratio,
         }
@@ -214,27 +257,21 @@ fn box_half_area(lo: Vec3, hi: Vec3) -> f32 {
 }
 
 /// The triangle's own frame: z along its normal, x along its longest edge — or, where it
-/// has a right angle, along the longer of the two edges at that angle. Every edge whose
-/// ends both have angles of at most 90° bounds the triangle in a rectangle of the least
-/// area (twice the triangle's), so the choice costs the leaf nothing; but the two halves
-/// of a rectangle (architecture's walls and floors, turned by any rotation) then share
-/// the rectangle's own frame, in which their parent's box is the rectangle, where the
-/// frame of their shared longest edge, the diagonal, gave it twice the area.
+/// has a right angle, along the longer of the two edges at that angle
+/// ([`right_triangle_frame`]). Every edge whose ends both have angles of at most 90°
+/// bounds the triangle in a rectangle of the least area (twice the triangle's), so the
+/// choice costs the leaf nothing; but the two halves of a rectangle (architecture's walls
+/// and floors, turned by any rotation) then share the rectangle's own frame, in which
+/// their parent's box is the rectangle, where the frame of their shared longest edge, the
+/// diagonal, gave it twice the area.
 fn triangle_frame(t: &[Vec3; 3]) -> Option<Frame> {
-    let e = [t[1] - t[0], t[2] - t[1], t[0] - t[2]];
-    let len2 = e.map(|v| v.length_squared());
-    let mut i = (0..3)
-        .max_by(|&a, &b| len2[a].total_cmp(&len2[b]))
-        .unwrap_or(0);
-    // Edges p and q meet at a corner; |cos| below 1e-4 there is a right angle.
-    for p in 0..3 {
-        let q = (p + 1) % 3;
-        let c = e[p].dot(e[q]);
-        if c * c < 1e-8 * len2[p] * len2[q] {
-            i = if len2[p] >= len2[q] { p } else { q };
-            break;
-        }
+    if let Some(f) = right_triangle_frame(t) {
+        return Some(f);
     }
+    let e = [t[1] - t[0], t[2] - t[1], t[0] - t[2]];
+    let i = (0..3)
+        .max_by(|&a, &b| e[a].length_squared().total_cmp(&e[b].length_squared()))
+        .unwrap_or(0);
     let x = e[i].try_normalize()?;
     let z = e[0].cross(e[1]).try_normalize()?;
     let y = z.cross(x).try_normalize()?;
@@ -312,6 +349,28 @@ impl Fitter for ObbFitter {
         Aabb {
             min: Vec3::new(s.lo[0][0], s.lo[1][0], s.lo[2][0]),
             max: Vec3::new(s.hi[0][0], s.hi[1][0], s.hi[2][0]),
+        }
+    }
+
+    /// The mesh's own frame where the clusters' boxes in it have a smaller total area
+    /// than in the world's (a turned building's), else the world's.
+    fn split_frame(&self, shapes: &[FrameExtents], slots: &[usize]) -> usize {
+        if !self.mesh_frame {
+            return 0;
+        }
+        let total =
+            |k: usize| -> f64 { slots.iter().map(|&s| shapes[s].half_area(k) as f64).sum() };
+        if total(K - 1) < total(0) {
+            K - 1
+        } else {
+            0
+        }
+    }
+
+    fn split_bounds(&self, s: &FrameExtents, k: usize) -> Aabb {
+        Aabb {
+            min: Vec3::new(s.lo[0][k], s.lo[1][k], s.lo[2][k]),
+            max: Vec3::new(s.hi[0][k], s.hi[1][k], s.hi[2][k]),
         }
     }
 

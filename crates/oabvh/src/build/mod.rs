@@ -92,12 +92,12 @@ pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, BuildError> {
                 Builder::Reference => reference::build(&AabbFitter, &tris, opts),
                 _ => block_split::ploc_tree(&AabbFitter, &tris, opts),
             };
-            let oriented = tree.refit(&ObbFitter::new(opts.obb_keep_aabb_ratio), &tris);
+            let oriented = tree.refit(&ObbFitter::for_mesh(&tris, opts.obb_keep_aabb_ratio), &tris);
             opts.report(1.0);
             oriented.flatten(&tris, None, Hulls::Obb)
         }
         HullKind::Obb => run(
-            &ObbFitter::new(opts.obb_keep_aabb_ratio),
+            &ObbFitter::for_mesh(&tris, opts.obb_keep_aabb_ratio),
             &tris,
             opts,
             Hulls::Obb,

@@ -50,8 +50,16 @@ impl Binned for Item {
 impl Item {
     /// The cluster with node id `id` whose shape is `shape` (at `slot`), over `count`
     /// triangles.
-    pub fn of<F: Fitter>(f: &F, shape: &F::Shape, id: u32, slot: u32, count: u32) -> Self {
-        let b = f.bounds(shape);
+    /// Its box is the shape's in the fitter's split frame `frame` ([`Fitter::split_frame`]).
+    pub fn of<F: Fitter>(
+        f: &F,
+        shape: &F::Shape,
+        id: u32,
+        slot: u32,
+        count: u32,
+        frame: usize,
+    ) -> Self {
+        let b = f.split_bounds(shape, frame);
         Item {
             lo: b.min.into(),
             hi: b.max.into(),
@@ -271,7 +279,7 @@ mod tests {
         let f = AabbFitter;
         let shapes: Vec<_> = tris.iter().map(|t| f.leaf_shape(t)).collect();
         let items = (0..tris.len() as u32)
-            .map(|i| Item::of(&f, &shapes[i as usize], i, i, 1))
+            .map(|i| Item::of(&f, &shapes[i as usize], i, i, 1, 0))
             .collect();
         (tris, items, shapes)
     }

@@ -1,7 +1,8 @@
 //! Geometry: rays, hulls (axis aligned and oriented boxes), the watertight triangle test
-//! and the fixed set of rotations that oriented boxes are fitted in.
+//! the fixed set of rotations that oriented boxes are fitted in and a mesh's own frame.
 
 mod aabb;
+pub(crate) mod mesh_frame;
 mod obb;
 mod ray;
 pub mod rotations;

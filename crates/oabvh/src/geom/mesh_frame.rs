@@ -1,0 +1,203 @@
+//! A mesh's own frame: the orientation its right-angled triangles share most, by area.
+//!
+//! Architecture is built of rectangles, each split into two right triangles whose legs
+//! run along the building's axes. Where the building is turned away from the world axes,
+//! none of the fixed rotations ([`super::rotations`]) fits its walls, and oriented boxes
+//! fitted in them are loose; the building's own frame, found here, is offered to the
+//! oriented fitter beside them.
+
+use super::rotations::Frame;
+use glam::{DVec3, Vec3};
+use std::collections::HashMap;
+
+/// A right triangle's frame: x along the longer of the two edges at its right angle
+/// (|cos| below 1e-4), y along the other, z along its normal; `None` for a triangle
+/// without a right angle or of zero area.
+pub(crate) fn right_triangle_frame(t: &[Vec3; 3]) -> Option<Frame> {
+    let e = [t[1] - t[0], t[2] - t[1], t[0] - t[2]];
+    let len2 = e.map(|v| v.length_squared());
+    // Edges p and q meet at a corner (q starts where p ends).
+    (0..3).find_map(|p| {
+        let q = (p + 1) % 3;
+        let c = e[p].dot(e[q]);
+        if c * c >= 1e-8 * len2[p] * len2[q] {
+            return None;
+        }
+        let x = if len2[p] >= len2[q] { e[p] } else { e[q] }.try_normalize()?;
+        let z = e[p].cross(e[q]).try_normalize()?;
+        let y = z.cross(x).try_normalize()?;
+        Some([x, y, x.cross(y)])
+    })
+}
+
+/// The frame among the 24 that describe the same box orientation (axes permuted and
+/// flipped, right handed) closest to the identity: x the axis most along world x, turned
+/// to point along it; y the remaining axis most along world y, likewise.
+fn canonical(f: &Frame) -> Frame {
+    let pick = |cands: &[Vec3], c: usize| -> (usize, Vec3) {
+        let (i, v) = cands
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1[c].abs().total_cmp(&b.1[c].abs()))
+            .map(|(i, v)| (i, *v))
+            .expect("candidates");
+        (i, if v[c] < 0.0 { -v } else { v })
+    };
+    let (i, x) = pick(f, 0);
+    let rest: Vec<Vec3> = (0..3).filter(|&k| k != i).map(|k| f[k]).collect();
+    let (_, y) = pick(&rest, 1);
+    [x, y, x.cross(y)]
+}
+
+/// Share of the mesh's area its own frame's triangles must cover to be offered.
+const MIN_SHARE: f64 = 0.1;
+
+/// Share of the frame's area the second most faced of its axes must have.
+const MIN_FACING: f64 = 0.1;
+
+/// Buckets of canonical frames: x and y axes rounded to this (about 0.6°).
+const BUCKET: f32 = 0.01;
+
+/// Frames within this angle (cosine of each axis) of the winning bucket are averaged.
+const SAME_COS: f32 = 0.9994; // 2°
+
+/// The orientation shared by the largest area of right triangles, if they cover at least
+/// a tenth of the mesh's area, face at least two of its axes (a tenth of that area the
+/// second) and it is not the identity's (to 1°): their canonical
+/// frames, bucketed by rounded axes, the heaviest bucket's neighbourhood averaged
+/// (area weighted) and made orthonormal again.
+pub(crate) fn mesh_frame(tris: &[[Vec3; 3]]) -> Option<Frame> {
+    let mut total = 0f64;
+    // Canonical frame, normal, area.
+    let mut right: Vec<(Frame, Vec3, f64)> = Vec::new();
+    for t in tris {
+        let area = 0.5 * ((t[1] - t[0]).cross(t[2] - t[0])).length() as f64;
+        if !area.is_finite() {
+            continue;
+        }
+        total += area;
+        if let Some(f) = right_triangle_frame(t) {
+            right.push((canonical(&f), f[2], area));
+        }
+    }
+    let key = |f: &Frame| {
+        let q = |v: f32| (v / BUCKET).round() as i32;
+        [
+            q(f[0].x),
+            q(f[0].y),
+            q(f[0].z),
+            q(f[1].x),
+            q(f[1].y),
+            q(f[1].z),
+        ]
+    };
+    let mut buckets: HashMap<[i32; 6], f64> = HashMap::new();
+    for (f, _, a) in &right {
+        *buckets.entry(key(f)).or_default() += a;
+    }
+    // The heaviest bucket; ties to the smaller key, so the answer does not depend on the
+    // map's order.
+    let (best, _) = buckets
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(b.1).then_with(|| b.0.cmp(a.0)))?;
+    let rep = right.iter().find(|(f, _, _)| key(f) == *best)?.0;
+    let (mut x, mut y, mut weight) = (DVec3::ZERO, DVec3::ZERO, 0f64);
+    // The area by the frame's axis the triangles face along.
+    let mut facing = [0f64; 3];
+    for (f, n, a) in &right {
+        if f[0].dot(rep[0]) >= SAME_COS && f[1].dot(rep[1]) >= SAME_COS {
+            x += f[0].as_dvec3() * *a;
+            y += f[1].as_dvec3() * *a;
+            weight += a;
+            let axis = (0..3)
+                .max_by(|&i, &j| n.dot(rep[i]).abs().total_cmp(&n.dot(rep[j]).abs()))
+                .unwrap_or(0);
+            facing[axis] += a;
+        }
+    }
+    if weight <= 0.0 || weight < MIN_SHARE * total {
+        return None;
+    }
+    // Planes facing one way alone (the corrugated roof's strips of one slant) are served
+    // by the triangles' own frames, and offering theirs cost the roof (64 → 73–84 diffuse
+    // tests per ray): a frame is a building's where its triangles face two of its axes.
+    facing.sort_by(f64::total_cmp);
+    if facing[1] < MIN_FACING * weight {
+        return None;
+    }
+    let x = x.normalize();
+    let y = (y - x * x.dot(y)).normalize();
+    let frame = [x.as_vec3(), y.as_vec3(), x.cross(y).as_vec3()];
+    // The identity is already the first fixed frame.
+    let near_identity = frame[0].x >= 0.99985 && frame[1].y >= 0.99985;
+    (!near_identity && frame.iter().all(|a| a.is_finite())).then_some(frame)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{EulerRot, Quat};
+
+    /// A grid of unit squares (two right triangles each) in three walls of a box.
+    fn walls(q: Quat) -> Vec<[Vec3; 3]> {
+        let mut out = Vec::new();
+        for (u, v, w) in [
+            (Vec3::X, Vec3::Y, Vec3::Z),
+            (Vec3::Y, Vec3::Z, Vec3::X),
+            (Vec3::Z, Vec3::X, Vec3::Y),
+        ] {
+            for i in 0..4 {
+                for j in 0..4 {
+                    let p =
+                        |a: f32, b: f32| q * (u * (i as f32 + a) + v * (j as f32 + b) + w * 0.5);
+                    out.push([p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0)]);
+                    out.push([p(0.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)]);
+                }
+            }
+        }
+        out
+    }
+
+    /// The frame of turned walls is found (up to the cube's symmetry, to rounding); of
+    /// unturned walls, and of a mesh without right angles, none is offered.
+    #[test]
+    fn finds_the_frame_of_turned_walls() {
+        let q = Quat::from_euler(EulerRot::XYZ, 0.5, 0.7, 0.3);
+        let f = mesh_frame(&walls(q)).expect("a frame");
+        let want = [q * Vec3::X, q * Vec3::Y, q * Vec3::Z];
+        for axis in f {
+            assert!(
+                want.iter().any(|w| w.dot(axis).abs() > 0.99999),
+                "{axis} is not an axis of {want:?}"
+            );
+        }
+        assert_eq!(mesh_frame(&walls(Quat::IDENTITY)), None);
+        let acute = [[
+            Vec3::ZERO,
+            Vec3::new(1.0, 0.1, 0.0),
+            Vec3::new(0.4, 0.9, 0.2),
+        ]; 10];
+        assert_eq!(mesh_frame(&acute), None);
+        assert_eq!(mesh_frame(&[]), None);
+    }
+
+    #[test]
+    fn right_triangles_run_along_their_legs() {
+        let t = [
+            Vec3::ZERO,
+            Vec3::new(3.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
+        let f = right_triangle_frame(&t).unwrap();
+        assert!(
+            (f[0] - Vec3::X).length() < 1e-6 && (f[2] - Vec3::Z).length() < 1e-6,
+            "{f:?}"
+        );
+        let t = [
+            Vec3::ZERO,
+            Vec3::new(1.0, 0.1, 0.0),
+            Vec3::new(0.4, 0.9, 0.2),
+        ];
+        assert_eq!(right_triangle_frame(&t), None);
+    }
+}
