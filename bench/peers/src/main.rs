@@ -317,7 +317,7 @@ fn main() {
         v
     };
     const USAGE: &str = "usage: oabvh-peers [--res N] [--builds B] [--chart FILE.png] \
-                         [--only TEXT] [--passes N] [--embree-stats] MESH…";
+                         [--only TEXT] [--passes N] [--embree-stats] [--turn AX,AY,AZ] MESH…";
     let fail = |msg: String| -> ! {
         eprintln!("oabvh-peers: {msg}\n{USAGE}");
         std::process::exit(2)
@@ -340,6 +340,22 @@ fn main() {
         None => None,
         Some(Ok(p)) if (1..=1000).contains(&p) => Some(p),
         Some(_) => fail("--passes takes a count from 1 to 1000".into()),
+    };
+    // Every mesh turned by these Euler angles (radians, XYZ) before anything is built.
+    let turn: Option<oabvh::glam::Quat> = match take("--turn") {
+        None => None,
+        Some(t) => {
+            let a: Vec<f32> = t.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+            if a.len() != 3 || a.iter().any(|x| !x.is_finite()) {
+                fail("--turn takes three angles in radians, as AX,AY,AZ".into());
+            }
+            Some(oabvh::glam::Quat::from_euler(
+                oabvh::glam::EulerRot::XYZ,
+                a[0],
+                a[1],
+                a[2],
+            ))
+        }
     };
     let embree_stats = match args.iter().position(|a| a == "--embree-stats") {
         Some(i) => {
@@ -378,12 +394,18 @@ fn main() {
     println!("| mesh | tracer | build ms | memory MB | primary Mrays/s | inside Mrays/s | diffuse Mrays/s | hits agreeing |");
     println!("|---|---|---:|---:|---:|---:|---:|---:|");
     for path in &args {
-        let mesh = Mesh::load(path).unwrap_or_else(|e| fail(e.to_string()));
-        let name = std::path::Path::new(path)
+        let mut mesh = Mesh::load(path).unwrap_or_else(|e| fail(e.to_string()));
+        let mut name = std::path::Path::new(path)
             .file_stem()
             .unwrap()
             .to_string_lossy()
             .to_string();
+        if let Some(q) = turn {
+            for p in &mut mesh.positions {
+                *p = q * *p;
+            }
+            name += " turned";
+        }
         let base = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
         let sets: Vec<Vec<Ray>> = RAY_SETS
             .iter()
