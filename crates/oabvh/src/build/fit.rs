@@ -256,18 +256,12 @@ fn box_half_area(lo: Vec3, hi: Vec3) -> f32 {
     e.x * e.y + e.y * e.z + e.z * e.x
 }
 
-/// The triangle's own frame: z along its normal, x along its longest edge — or, where it
-/// has a right angle, along the longer of the two edges at that angle
-/// ([`right_triangle_frame`]). Every edge whose ends both have angles of at most 90°
-/// bounds the triangle in a rectangle of the least area (twice the triangle's), so the
-/// choice costs the leaf nothing; but the two halves of a rectangle (architecture's walls
-/// and floors, turned by any rotation) then share the rectangle's own frame, in which
-/// their parent's box is the rectangle, where the frame of their shared longest edge, the
-/// diagonal, gave it twice the area.
+/// The triangle's own frame: x along its longest edge, z along its normal. (A right
+/// triangle's frame along its legs bounds it in a rectangle of the same least area, and
+/// as leaves' frames those made the binary hierarchies of the corrugated roof need 12 %
+/// more diffuse tests per ray; they are offered to its parent instead, where the two
+/// halves of a rectangle then get the rectangle: [`ObbFitter::parent_hull`].)
 fn triangle_frame(t: &[Vec3; 3]) -> Option<Frame> {
-    if let Some(f) = right_triangle_frame(t) {
-        return Some(f);
-    }
     let e = [t[1] - t[0], t[2] - t[1], t[0] - t[2]];
     let i = (0..3)
         .max_by(|&a, &b| e[a].length_squared().total_cmp(&e[b].length_squared()))
@@ -391,8 +385,10 @@ impl Fitter for ObbFitter {
             )
         };
         let (mut frame, (mut lo, mut hi)) = (self.frames[best_k], corner(best_k));
-        for c in [&a, &b] {
-            let f = c.hull.axes;
+        // The children's frames, and a right-triangle leaf's frame along its legs.
+        let legs = |c: &Child<Obb>| c.tri.and_then(right_triangle_frame);
+        let candidates = [Some(a.hull.axes), Some(b.hull.axes), legs(&a), legs(&b)];
+        for f in candidates.into_iter().flatten() {
             if f == IDENTITY {
                 continue;
             }
