@@ -8,6 +8,7 @@
 
 use super::rotations::Frame;
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// A right triangle's frame: x along the longer of the two edges at its right angle
@@ -34,20 +35,21 @@ pub(crate) fn right_triangle_frame(t: &[Vec3; 3]) -> Option<Frame> {
 /// flipped, right handed) closest to the identity: x the axis most along world x, turned
 /// to point along it; y the remaining axis most along world y, likewise.
 fn canonical(f: &Frame) -> Frame {
-    let pick = |cands: &[Vec3], c: usize| -> (usize, Vec3) {
-        let (i, v) = cands
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1[c].abs().total_cmp(&b.1[c].abs()))
-            .map(|(i, v)| (i, *v))
-            .expect("candidates");
-        (i, if v[c] < 0.0 { -v } else { v })
+    let most = |c: usize, among: &mut dyn Iterator<Item = usize>| {
+        among
+            .max_by(|&a, &b| f[a][c].abs().total_cmp(&f[b][c].abs()))
+            .expect("candidates")
     };
-    let (i, x) = pick(f, 0);
-    let rest: Vec<Vec3> = (0..3).filter(|&k| k != i).map(|k| f[k]).collect();
-    let (_, y) = pick(&rest, 1);
+    let toward = |v: Vec3, c: usize| if v[c] < 0.0 { -v } else { v };
+    let i = most(0, &mut (0..3));
+    let j = most(1, &mut (0..3).filter(|&k| k != i));
+    let (x, y) = (toward(f[i], 0), toward(f[j], 1));
     [x, y, x.cross(y)]
 }
+
+/// Triangles per task of the two passes; the tasks' sums are added in order, so the
+/// frame found does not depend on how the threads took them.
+const CHUNK: usize = 1 << 14;
 
 /// Share of the mesh's area its own frame's triangles must cover to be offered.
 const MIN_SHARE: f64 = 0.1;
@@ -63,23 +65,11 @@ const SAME_COS: f32 = 0.9994; // 2°
 
 /// The orientation shared by the largest area of right triangles, if they cover at least
 /// a tenth of the mesh's area, face at least two of its axes (a tenth of that area the
-/// second) and it is not the identity's (to 1°): their canonical
-/// frames, bucketed by rounded axes, the heaviest bucket's neighbourhood averaged
-/// (area weighted) and made orthonormal again.
+/// second) and it is not the identity's (to 1°): their canonical frames, bucketed by
+/// rounded axes, the heaviest bucket's neighbourhood averaged (area weighted) and made
+/// orthonormal again. Two parallel passes over the triangles, keeping nothing per
+/// triangle: 2.5 / 4.4 / 7 ms for sponza / sibenik / dragon on this project's 2-core VM.
 pub(crate) fn mesh_frame(tris: &[[Vec3; 3]]) -> Option<Frame> {
-    let mut total = 0f64;
-    // Canonical frame, normal, area.
-    let mut right: Vec<(Frame, Vec3, f64)> = Vec::new();
-    for t in tris {
-        let area = 0.5 * ((t[1] - t[0]).cross(t[2] - t[0])).length() as f64;
-        if !area.is_finite() {
-            continue;
-        }
-        total += area;
-        if let Some(f) = right_triangle_frame(t) {
-            right.push((canonical(&f), f[2], area));
-        }
-    }
     let key = |f: &Frame| {
         let q = |v: f32| (v / BUCKET).round() as i32;
         [
@@ -91,28 +81,82 @@ pub(crate) fn mesh_frame(tris: &[[Vec3; 3]]) -> Option<Frame> {
             q(f[1].z),
         ]
     };
-    let mut buckets: HashMap<[i32; 6], f64> = HashMap::new();
-    for (f, _, a) in &right {
-        *buckets.entry(key(f)).or_default() += a;
+    let area_of = |t: &[Vec3; 3]| 0.5 * ((t[1] - t[0]).cross(t[2] - t[0])).length() as f64;
+    // A right triangle's canonical frame, its own frame and its area (computed here
+    // unless known).
+    let right = |t: &[Vec3; 3], area: Option<f64>| {
+        let f = right_triangle_frame(t)?;
+        let area = area.unwrap_or_else(|| area_of(t));
+        area.is_finite().then(|| (canonical(&f), f, area))
+    };
+    // First pass: the mesh's area, and each bucket's area with its first frame.
+    type Buckets = HashMap<[i32; 6], (f64, Frame)>;
+    let parts: Vec<(f64, f64, Buckets)> = tris
+        .par_chunks(CHUNK)
+        .map(|chunk| {
+            let (mut total, mut right_area) = (0f64, 0f64);
+            let mut buckets = Buckets::new();
+            for t in chunk {
+                let area = area_of(t);
+                if area.is_finite() {
+                    total += area;
+                }
+                if let Some((c, _, a)) = right(t, Some(area)) {
+                    right_area += a;
+                    buckets.entry(key(&c)).or_insert((0.0, c)).0 += a;
+                }
+            }
+            (total, right_area, buckets)
+        })
+        .collect();
+    let (mut total, mut right_area) = (0f64, 0f64);
+    let mut buckets = Buckets::new();
+    for (t, r, part) in parts {
+        total += t;
+        right_area += r;
+        for (k, (a, f)) in part {
+            buckets.entry(k).or_insert((0.0, f)).0 += a;
+        }
+    }
+    // Too few right triangles (dragon, the bunny) to give a frame: no second pass.
+    if right_area < MIN_SHARE * total {
+        return None;
     }
     // The heaviest bucket; ties to the smaller key, so the answer does not depend on the
     // map's order.
-    let (best, _) = buckets
+    let (_, &(_, rep)) = buckets
         .iter()
-        .max_by(|a, b| a.1.total_cmp(b.1).then_with(|| b.0.cmp(a.0)))?;
-    let rep = right.iter().find(|(f, _, _)| key(f) == *best)?.0;
-    let (mut x, mut y, mut weight) = (DVec3::ZERO, DVec3::ZERO, 0f64);
-    // The area by the frame's axis the triangles face along.
-    let mut facing = [0f64; 3];
-    for (f, n, a) in &right {
-        if f[0].dot(rep[0]) >= SAME_COS && f[1].dot(rep[1]) >= SAME_COS {
-            x += f[0].as_dvec3() * *a;
-            y += f[1].as_dvec3() * *a;
-            weight += a;
-            let axis = (0..3)
-                .max_by(|&i, &j| n.dot(rep[i]).abs().total_cmp(&n.dot(rep[j]).abs()))
-                .unwrap_or(0);
-            facing[axis] += a;
+        .max_by(|a, b| a.1 .0.total_cmp(&b.1 .0).then_with(|| b.0.cmp(a.0)))?;
+    // Second pass: the frames near it, area weighted, and the area by the frame's axis
+    // the triangles face along.
+    type Near = (DVec3, DVec3, f64, [f64; 3]);
+    let parts: Vec<Near> = tris
+        .par_chunks(CHUNK)
+        .map(|chunk| {
+            let (mut x, mut y, mut weight, mut facing) =
+                (DVec3::ZERO, DVec3::ZERO, 0f64, [0f64; 3]);
+            for (c, f, a) in chunk.iter().filter_map(|t| right(t, None)) {
+                if c[0].dot(rep[0]) >= SAME_COS && c[1].dot(rep[1]) >= SAME_COS {
+                    x += c[0].as_dvec3() * a;
+                    y += c[1].as_dvec3() * a;
+                    weight += a;
+                    let n = f[2];
+                    let axis = (0..3)
+                        .max_by(|&i, &j| n.dot(rep[i]).abs().total_cmp(&n.dot(rep[j]).abs()))
+                        .unwrap_or(0);
+                    facing[axis] += a;
+                }
+            }
+            (x, y, weight, facing)
+        })
+        .collect();
+    let (mut x, mut y, mut weight, mut facing) = (DVec3::ZERO, DVec3::ZERO, 0f64, [0f64; 3]);
+    for (px, py, pw, pf) in parts {
+        x += px;
+        y += py;
+        weight += pw;
+        for (a, b) in facing.iter_mut().zip(pf) {
+            *a += b;
         }
     }
     if weight <= 0.0 || weight < MIN_SHARE * total {

@@ -211,7 +211,8 @@ pub struct WideStats {
     pub mean_children: f64,
     /// Nodes whose frame is not the identity.
     pub rotated_nodes: usize,
-    /// Bytes of nodes, triangle blocks and triangle numbers.
+    /// Bytes of nodes, frames, triangle blocks, triangle numbers and pieces (lengths, not
+    /// capacities): all tracing needs beyond the mesh, which it never reads.
     pub bytes: usize,
 }
 
