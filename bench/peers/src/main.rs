@@ -1,7 +1,7 @@
 //! oabvh against Embree 3 and obvhs on the same meshes and the same rays.
 //!
 //! `cargo run --release -- [--res N] [--builds B] [--chart FILE.png] MESH…` (in
-//! `bench/peers`; see its README for the packages it needs). For each mesh: the SPEC.md
+//! `bench/peers`; see its README for the packages it needs). For each mesh: the standard
 //! ray sets (`primary`, `inside`, `diffuse`) at N×N; every tracer builds B times (all
 //! threads, timed, the median reported; default 3; in B rounds, each building every
 //! tracer once) and traces every
@@ -12,7 +12,7 @@
 //! on stdout, and a bar chart of the `diffuse` rates as PNG.
 
 use oabvh::rays::{standard_rays, RAY_SETS};
-use oabvh::{build, BuildOptions, Builder, ClusterBy, HullKind, Mesh, Ray};
+use oabvh::{build, BuildOptions, Builder, HullKind, Mesh, Ray};
 use std::sync::atomic::{AtomicIsize, Ordering};
 use std::time::{Duration, Instant};
 
@@ -388,7 +388,7 @@ fn main() {
     let mut rows = Vec::new();
     let mut failed = false;
     println!(
-        "SPEC.md ray sets at {res}x{res}; builds on all {} threads (median of {builds}); tracing on one thread.\n",
+        "Standard ray sets at {res}x{res}; builds on all {} threads (median of {builds}); tracing on one thread.\n",
         rayon::current_num_threads()
     );
     println!("| mesh | tracer | build ms | memory MB | primary Mrays/s | inside Mrays/s | diffuse Mrays/s | hits agreeing |");
@@ -417,23 +417,6 @@ fn main() {
             .map(|r| base.intersect(r).map(|h| (h.prim, h.t)))
             .collect();
         type Make<'a> = Box<dyn Fn() -> Box<dyn Tracer> + 'a>;
-        let (r, top) = (
-            BuildOptions::default().ploc_radius,
-            BuildOptions::default().ploc_top_split,
-        );
-        let oab = |b: Builder, h: HullKind, radius: usize, top_split: f32| -> Make {
-            let m = &mesh;
-            Box::new(move || {
-                let opts = BuildOptions {
-                    ploc_radius: radius,
-                    ploc_top_split: top_split,
-                    ..BuildOptions::new(b, h)
-                };
-                let bvh = build(m, &opts).unwrap();
-                Box::new(Oabvh(oabvh::WideBvh::from_bvh(&bvh).unwrap()))
-            })
-        };
-        // The default with other options.
         let with = |opts: BuildOptions| -> Make {
             let m = &mesh;
             Box::new(move || {
@@ -441,6 +424,7 @@ fn main() {
                 Box::new(Oabvh(oabvh::WideBvh::from_bvh(&bvh).unwrap()))
             })
         };
+        let oab = |b: Builder, h: HullKind| with(BuildOptions::new(b, h));
         let emb = |q: embree3::BuildQuality, robust: bool| -> Make {
             let (m, d) = (&mesh, &device);
             Box::new(move || Box::new(embree(d, m, q, robust)))
@@ -461,52 +445,23 @@ fn main() {
             })
         };
         let tracers: Vec<(&str, Make)> = vec![
-            ("oabvh ploc+obb", oab(Builder::Ploc, HullKind::Obb, r, top)),
-            // The default without its top split: agglomerative clustering to the root.
+            // The balanced preset, the default.
+            ("oabvh ploc+obb", oab(Builder::Ploc, HullKind::Obb)),
+            ("oabvh ploc+aabb", oab(Builder::Ploc, HullKind::Aabb)),
+            // The fast preset: PLOC at radius 2 to the root, clustered by axis aligned boxes.
+            ("oabvh fast+obb", with(BuildOptions::fast())),
             (
-                "oabvh ploc+obb t0",
-                oab(Builder::Ploc, HullKind::Obb, r, 0.0),
-            ),
-            // Clustered by axis aligned boxes, the oriented hulls fitted after.
-            (
-                "oabvh ploc+obb by aabb",
-                with(BuildOptions {
-                    ploc_cluster: ClusterBy::Aabb,
-                    ..BuildOptions::default()
-                }),
-            ),
-            // The default with small subtrees re-split for full leaf blocks.
-            (
-                "oabvh ploc+obb b16",
-                with(BuildOptions {
-                    block_split: 16,
-                    ..BuildOptions::default()
-                }),
-            ),
-            (
-                "oabvh ploc+aabb",
-                oab(Builder::Ploc, HullKind::Aabb, r, top),
-            ),
-            // The fastest PLOC build: two neighbours searched on each side, all the way to
-            // the root (the top split costs more than it saves in clustering here).
-            (
-                "oabvh ploc+aabb r2 t0",
-                oab(Builder::Ploc, HullKind::Aabb, 2, 0.0),
+                "oabvh fast+aabb",
+                with(BuildOptions::fast().with_hull(HullKind::Aabb)),
             ),
             // The fastest build of all: Morton order split at the highest differing bit.
-            (
-                "oabvh lbvh+aabb",
-                oab(Builder::Lbvh, HullKind::Aabb, r, top),
-            ),
-            ("oabvh lbvh+obb", oab(Builder::Lbvh, HullKind::Obb, r, top)),
-            ("oabvh sah+aabb", oab(Builder::Sah, HullKind::Aabb, r, top)),
-            ("oabvh sah+obb", oab(Builder::Sah, HullKind::Obb, r, top)),
-            // Binned SAH with spatial splits (default budget): the high quality build.
-            ("oabvh sbvh+obb", oab(Builder::Sbvh, HullKind::Obb, r, top)),
-            (
-                "oabvh sbvh+aabb",
-                oab(Builder::Sbvh, HullKind::Aabb, r, top),
-            ),
+            ("oabvh lbvh+aabb", oab(Builder::Lbvh, HullKind::Aabb)),
+            ("oabvh lbvh+obb", oab(Builder::Lbvh, HullKind::Obb)),
+            ("oabvh sah+aabb", oab(Builder::Sah, HullKind::Aabb)),
+            ("oabvh sah+obb", oab(Builder::Sah, HullKind::Obb)),
+            // The high-quality preset: binned SAH with spatial splits.
+            ("oabvh sbvh+obb", with(BuildOptions::high_quality())),
+            ("oabvh sbvh+aabb", oab(Builder::Sbvh, HullKind::Aabb)),
             ("embree low", emb(embree3::BuildQuality::LOW, false)),
             ("embree medium", emb(embree3::BuildQuality::MEDIUM, false)),
             ("embree high", emb(embree3::BuildQuality::HIGH, false)),

@@ -1,11 +1,11 @@
 //! `oabvh bench`: every builder × hull on each mesh — build time, SAH cost, and on the
-//! SPEC.md ray sets the tests per ray and the rate on one thread and on all threads.
+//! standard ray sets the tests per ray and the rate on one thread and on all threads.
 
 use crate::{load_mesh, set_threads};
 use clap::Args;
 use oabvh::rays::{standard_rays, RAY_SETS};
-use oabvh::traverse::{Counters, TraceOptions};
-use oabvh::{build, BuildOptions, Builder, Bvh, Hit, HullKind, Ray, WideBvh};
+use oabvh::{build, Builder, Bvh, Hit, HullKind, Ray, WideBvh};
+use oabvh::{Counters, TraceOptions};
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 use std::path::PathBuf;
@@ -17,10 +17,10 @@ pub struct BenchArgs {
     /// Mesh files (.obj or .ply)
     #[arg(required = true)]
     meshes: Vec<PathBuf>,
-    /// Print one JSON array (SPEC.md) instead of the table
+    /// Print one JSON array (docs/formats.md) instead of the table
     #[arg(long)]
     json: bool,
-    /// Camera resolution of the ray sets (SPEC.md: 512)
+    /// Camera resolution of the ray sets
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=4096))]
     res: u32,
     /// Only this builder (default: ploc, sah, sbvh, lbvh, and reference where the mesh is
@@ -57,7 +57,7 @@ impl Traversal {
     /// How the table's header names it.
     pub fn name(self) -> String {
         match self {
-            Traversal::Wide => format!("{}-wide", oabvh::wide::WIDTH),
+            Traversal::Wide => format!("{}-wide", oabvh::layout::WIDTH),
             Traversal::Binary => "binary".into(),
         }
     }
@@ -65,7 +65,7 @@ impl Traversal {
     /// The JSON `traversal` value: `wide8` or `binary`.
     pub fn json_name(self) -> String {
         match self {
-            Traversal::Wide => format!("wide{}", oabvh::wide::WIDTH),
+            Traversal::Wide => format!("wide{}", oabvh::layout::WIDTH),
             Traversal::Binary => "binary".into(),
         }
     }
@@ -147,16 +147,17 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     let threads = set_threads(a.threads)?;
     let mut out = Vec::new();
     if !a.json {
+        let o = a.tuning.options(None, None);
         println!(
-            "SPEC.md ray sets at {0}x{0}, {1} traversal, PLOC radius {2}, top split {3}, reinsertion {5}, clustering by {6}, block split {7}, SBVH split budget {4}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
+            "Standard ray sets at {0}x{0}, {1} traversal, {2} preset: PLOC radius {3}, top split {4}, reinsertion {5}, clustering by {6}, SBVH split budget {7}; tests = node + triangle tests per ray; Mrays/s on 1 / {threads} threads",
             a.res,
             a.traversal.name(),
-            a.tuning.ploc_radius,
-            a.tuning.ploc_top_split,
-            a.tuning.spatial_splits,
-            a.tuning.reinsert,
-            a.tuning.ploc_cluster,
-            a.tuning.block_split
+            a.tuning.preset,
+            o.ploc.radius,
+            o.top_split.fraction,
+            o.top_split.reinsert,
+            o.ploc.cluster_by,
+            o.sbvh.split_budget,
         );
         println!();
         println!("| mesh | triangles | builder+hull | build ms | SAH cost | memory MB | set | rays | node tests | tri tests | Mrays/s 1 thread | Mrays/s {threads} threads |");
@@ -176,10 +177,10 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         let mut sets: Option<Vec<(&str, Vec<Ray>)>> = None;
         for &builder in &builders {
             for &hull in &hulls {
-                let opts = a.tuning.apply(BuildOptions::new(builder, hull));
+                let opts = a.tuning.options(Some(builder), Some(hull));
                 if builder == Builder::Reference
                     && a.builder.is_none()
-                    && mesh.triangles.len() > opts.reference_max_triangles
+                    && mesh.triangles.len() > opts.reference.max_triangles
                 {
                     continue;
                 }
@@ -248,29 +249,25 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
                         }),
                     );
                 }
-                out.push(json!({
-                    "mesh": name,
-                    "triangles": stats.triangles,
-                    "references": stats.references,
-                    "nodes": stats.nodes,
-                    "depth": stats.depth,
-                    "builder": builder.name(),
-                    "ploc_radius": a.tuning.ploc_radius,
-                    "ploc_top_split": crate::decimal(a.tuning.ploc_top_split),
-                    "reinsert": crate::decimal(a.tuning.reinsert),
-                    "ploc_cluster": a.tuning.ploc_cluster.name(),
-                    "block_split": a.tuning.block_split,
-                    "spatial_splits": crate::decimal(a.tuning.spatial_splits),
-                    "hull": hull.name(),
-                    "build_ms": build_ms,
-                    "collapse_ms": collapse_ms,
-                    "traversal": a.traversal.json_name(),
-                    "sah_cost": stats.sah_cost,
-                    "memory_bytes": memory_bytes,
-                    "threads": threads,
-                    "res": a.res,
-                    "rays": Value::Object(rays),
-                }));
+                let mut row = crate::settings_json(a.tuning.preset, &opts);
+                for (k, v) in [
+                    ("mesh", json!(name)),
+                    ("triangles", json!(stats.triangles)),
+                    ("references", json!(stats.references)),
+                    ("nodes", json!(stats.nodes)),
+                    ("depth", json!(stats.depth)),
+                    ("build_ms", json!(build_ms)),
+                    ("collapse_ms", json!(collapse_ms)),
+                    ("traversal", json!(a.traversal.json_name())),
+                    ("sah_cost", json!(stats.sah_cost)),
+                    ("memory_bytes", json!(memory_bytes)),
+                    ("threads", json!(threads)),
+                    ("res", json!(a.res)),
+                    ("rays", Value::Object(rays)),
+                ] {
+                    row.insert(k.into(), v);
+                }
+                out.push(Value::Object(row));
             }
         }
     }

@@ -5,8 +5,9 @@ mod render;
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use oabvh::traverse::{Counters, TraceOptions};
-use oabvh::{build, BuildOptions, Builder, Bvh, ClusterBy, HullKind, Mesh};
+use oabvh::build::ClusterBy;
+use oabvh::{build, BuildOptions, Builder, Bvh, HullKind, Mesh, Preset};
+use oabvh::{Counters, TraceOptions};
 use rayon::prelude::*;
 use serde_json::json;
 use std::io::Write;
@@ -84,8 +85,8 @@ fn cmd_view(a: ViewArgs) -> Result<(), String> {
     }
     oabvh_viewer::run(oabvh_viewer::ViewerOptions {
         mesh: a.mesh,
-        hull: a.common.hull,
-        builder: a.common.builder,
+        hull: a.common.hull.unwrap_or(HullKind::Obb),
+        builder: a.common.builder.unwrap_or(Builder::Ploc),
         frames: a.frames,
         screenshot: a.screenshot,
         script: a.script,
@@ -96,55 +97,59 @@ fn cmd_view(a: ViewArgs) -> Result<(), String> {
 
 #[derive(Args)]
 pub(crate) struct Common {
-    /// Hull type: obb or aabb
-    #[arg(long, default_value = "obb")]
-    pub(crate) hull: HullKind,
+    /// Hull type: obb or aabb (default: the preset's, obb)
+    #[arg(long)]
+    pub(crate) hull: Option<HullKind>,
     /// Builder: ploc, reference (exact clustering, small meshes), sah, sbvh (SAH with
-    /// spatial splits) or lbvh (Morton order, fastest build)
-    #[arg(long, default_value = "ploc")]
-    pub(crate) builder: Builder,
+    /// spatial splits) or lbvh (Morton order, fastest build) (default: the preset's)
+    #[arg(long)]
+    pub(crate) builder: Option<Builder>,
     /// Worker threads (default: all cores)
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub(crate) threads: Option<u32>,
 }
 
-/// Settings of the build itself, for the subcommands that build (not `view`).
+/// The build's preset and, for experiments, its stage settings (the subcommands that
+/// build, not `view`). A setting left out keeps the preset's value.
 #[derive(Args, Clone, Copy)]
 pub(crate) struct Tuning {
+    /// Build preset: fast, balanced (ploc+obb) or high-quality (sbvh+obb)
+    #[arg(long, default_value = "balanced")]
+    pub(crate) preset: Preset,
     /// PLOC: how many clusters on each side, in Morton order, a cluster searches for its
-    /// partner. Smaller builds faster, larger finds better partners, slower (README,
-    /// Performance)
-    #[arg(long, default_value_t = BuildOptions::default().ploc_radius as u32,
-          value_parser = clap::value_parser!(u32).range(1..=1024))]
-    pub(crate) ploc_radius: u32,
+    /// partner
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub(crate) ploc_radius: Option<u32>,
     /// PLOC: the fraction of the triangle count left as clusters when clustering stops
     /// and the tree above them is split top-down by binned SAH (0 to 1; 0 clusters to the
-    /// root). The default measured fastest to trace (README, How it works)
-    #[arg(long, default_value_t = BuildOptions::default().ploc_top_split,
-          value_parser = parse_fraction)]
-    pub(crate) ploc_top_split: f32,
+    /// root)
+    #[arg(long, value_parser = parse_fraction)]
+    pub(crate) ploc_top_split: Option<f32>,
     /// PLOC: at most this fraction of the top split's nodes (0 to 1) are reinserted
-    /// where they add the least area (0: none; README, How it works)
-    #[arg(long, default_value_t = BuildOptions::default().reinsert,
-          value_parser = parse_fraction)]
-    pub(crate) reinsert: f32,
+    /// where they add the least area (0: none)
+    #[arg(long, value_parser = parse_fraction)]
+    pub(crate) reinsert: Option<f32>,
     /// PLOC and reference: pair clusters by their merged hull (hull) or by merged axis
-    /// aligned boxes, fitting the hulls afterwards (aabb: faster oriented builds; README,
-    /// How it works)
-    #[arg(long, default_value = "hull")]
-    pub(crate) ploc_cluster: ClusterBy,
-    /// PLOC: every subtree of at most this many triangles (up to 64) is rebuilt top-down
-    /// by a SAH that counts triangles in blocks of four, for full leaf blocks in the
-    /// wide form (below 3: none; 16 traces faster, builds slower; README, How it works)
-    #[arg(long, default_value_t = BuildOptions::default().block_split as u32,
-          value_parser = clap::value_parser!(u32).range(0..=64))]
-    pub(crate) block_split: u32,
+    /// aligned boxes, fitting the hulls afterwards (aabb)
+    #[arg(long)]
+    pub(crate) ploc_cluster: Option<ClusterBy>,
     /// SBVH: at most how many more pieces, as a fraction of the triangle count (0 to 4),
-    /// spatial splits may cut triangles into (README, How it works)
-    #[arg(long, default_value_t = BuildOptions::default().spatial_splits,
-          value_parser = parse_budget)]
-    pub(crate) spatial_splits: f32,
+    /// spatial splits may cut triangles into
+    #[arg(long, value_parser = parse_budget)]
+    pub(crate) spatial_splits: Option<f32>,
 }
+
+/// The flags `--bvh` refuses: a saved hierarchy says how it was built.
+pub(crate) const BUILD_FLAGS: [&str; 8] = [
+    "builder",
+    "hull",
+    "preset",
+    "ploc_radius",
+    "ploc_top_split",
+    "reinsert",
+    "ploc_cluster",
+    "spatial_splits",
+];
 
 /// `x` as the f64 its shortest decimal spells (0.3, not 0.30000001192092896), for JSON.
 pub(crate) fn decimal(x: f32) -> f64 {
@@ -168,17 +173,52 @@ fn parse_fraction(s: &str) -> Result<f32, String> {
 }
 
 impl Tuning {
-    /// `opts` with these settings.
-    pub(crate) fn apply(self, opts: BuildOptions) -> BuildOptions {
-        BuildOptions {
-            ploc_radius: self.ploc_radius as usize,
-            ploc_top_split: self.ploc_top_split,
-            reinsert: self.reinsert,
-            ploc_cluster: self.ploc_cluster,
-            block_split: self.block_split as usize,
-            spatial_splits: self.spatial_splits,
-            ..opts
+    /// The preset's options with `builder` and `hull` where given, and these settings.
+    pub(crate) fn options(&self, builder: Option<Builder>, hull: Option<HullKind>) -> BuildOptions {
+        let mut o = self.preset.options();
+        if let Some(b) = builder {
+            o.builder = b;
         }
+        if let Some(h) = hull {
+            o.hull = h;
+        }
+        if let Some(r) = self.ploc_radius {
+            o.ploc.radius = r as usize;
+        }
+        if let Some(c) = self.ploc_cluster {
+            o.ploc.cluster_by = c;
+        }
+        if let Some(f) = self.ploc_top_split {
+            o.top_split.fraction = f;
+        }
+        if let Some(f) = self.reinsert {
+            o.top_split.reinsert = f;
+        }
+        if let Some(f) = self.spatial_splits {
+            o.sbvh.split_budget = f;
+        }
+        o
+    }
+}
+
+/// The settings of `opts` as JSON keys, beside a build's figures.
+pub(crate) fn settings_json(
+    preset: Preset,
+    opts: &BuildOptions,
+) -> serde_json::Map<String, serde_json::Value> {
+    let v = json!({
+        "preset": preset.name(),
+        "builder": opts.builder.name(),
+        "hull": opts.hull.name(),
+        "ploc_radius": opts.ploc.radius,
+        "ploc_top_split": decimal(opts.top_split.fraction),
+        "reinsert": decimal(opts.top_split.reinsert),
+        "ploc_cluster": opts.ploc.cluster_by.name(),
+        "spatial_splits": decimal(opts.sbvh.split_budget),
+    });
+    match v {
+        serde_json::Value::Object(m) => m,
+        _ => unreachable!("a JSON object literal"),
     }
 }
 
@@ -210,9 +250,9 @@ struct TraceArgs {
     #[command(flatten)]
     tuning: Tuning,
     /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
-    /// how it was built, so --builder, --hull, --ploc-radius, --ploc-top-split,
-    /// --reinsert, --ploc-cluster, --block-split and --spatial-splits are refused beside it)
-    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "reinsert", "ploc_cluster", "block_split", "spatial_splits"])]
+    /// how it was built, so --preset, --builder, --hull and the stage settings are
+    /// refused beside it)
+    #[arg(long, conflicts_with_all = BUILD_FLAGS)]
     bvh: Option<PathBuf>,
     /// Write hits here instead of stdout
     #[arg(short = 'o', long = "output")]
@@ -245,18 +285,14 @@ pub(crate) fn load_mesh(path: &PathBuf) -> Result<Mesh, String> {
 }
 
 /// Builds with a progress bar on stderr that appears only once a build has run a second.
-pub(crate) fn build_with_progress(
-    mesh: &Mesh,
-    common: &Common,
-    tuning: Tuning,
-) -> Result<(Bvh, f64), String> {
+pub(crate) fn build_with_progress(mesh: &Mesh, opts: BuildOptions) -> Result<(Bvh, f64), String> {
     let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::hidden());
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}")
             .expect("valid template")
             .progress_chars("=> "),
     );
-    bar.set_message(format!("building {}+{}", common.builder, common.hull));
+    bar.set_message(format!("building {}+{}", opts.builder, opts.hull));
     let start = Instant::now();
     let shown = Arc::new(AtomicBool::new(false));
     let progress = {
@@ -270,10 +306,7 @@ pub(crate) fn build_with_progress(
             bar.set_position((f * 1000.0) as u64);
         })
     };
-    let opts = BuildOptions {
-        progress: Some(progress),
-        ..tuning.apply(BuildOptions::new(common.builder, common.hull))
-    };
+    let opts = opts.with_progress(progress);
     let t = Instant::now();
     let bvh = build(mesh, &opts).map_err(|e| e.to_string())?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
@@ -284,7 +317,8 @@ pub(crate) fn build_with_progress(
 fn cmd_build(a: BuildArgs) -> Result<(), String> {
     let threads = set_threads(a.common.threads)?;
     let mesh = load_mesh(&a.mesh)?;
-    let (bvh, build_ms) = build_with_progress(&mesh, &a.common, a.tuning)?;
+    let opts = a.tuning.options(a.common.builder, a.common.hull);
+    let (bvh, build_ms) = build_with_progress(&mesh, opts.clone())?;
     bvh.validate(&mesh).map_err(|e| {
         format!(
             "{}: internal error, invalid hierarchy: {e}",
@@ -296,26 +330,22 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
         oabvh::io::save(&bvh, out).map_err(|e| e.to_string())?;
     }
     if a.json {
-        let v = json!({
-            "mesh": a.mesh.display().to_string(),
-            "triangles": s.triangles,
-            "references": s.references,
-            "nodes": s.nodes,
-            "leaves": s.leaves,
-            "depth": s.depth,
-            "build_ms": build_ms,
-            "sah_cost": s.sah_cost,
-            "hull": a.common.hull.name(),
-            "builder": a.common.builder.name(),
-            "ploc_radius": a.tuning.ploc_radius,
-            "ploc_top_split": decimal(a.tuning.ploc_top_split),
-            "reinsert": decimal(a.tuning.reinsert),
-            "ploc_cluster": a.tuning.ploc_cluster.name(),
-            "block_split": a.tuning.block_split,
-            "spatial_splits": decimal(a.tuning.spatial_splits),
-            "threads": threads,
-        });
-        println!("{v}");
+        let mut v = settings_json(a.tuning.preset, &opts);
+        for (k, x) in [
+            ("mesh", json!(a.mesh.display().to_string())),
+            ("triangles", json!(s.triangles)),
+            ("references", json!(s.references)),
+            ("nodes", json!(s.nodes)),
+            ("leaves", json!(s.leaves)),
+            ("depth", json!(s.depth)),
+            ("build_ms", json!(build_ms)),
+            ("sah_cost", json!(s.sah_cost)),
+            ("memory_bytes", json!(s.bytes)),
+            ("threads", json!(threads)),
+        ] {
+            v.insert(k.into(), x);
+        }
+        println!("{}", serde_json::Value::Object(v));
     } else {
         println!("mesh       {}", a.mesh.display());
         if s.references == s.triangles {
@@ -327,8 +357,8 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
             );
         }
         println!(
-            "hierarchy  {}+{}: {} nodes, {} leaves, depth {}",
-            a.common.builder, a.common.hull, s.nodes, s.leaves, s.depth
+            "hierarchy  {}+{} ({} preset): {} nodes, {} leaves, depth {}",
+            opts.builder, opts.hull, a.tuning.preset, s.nodes, s.leaves, s.depth
         );
         println!("SAH cost   {:.3}", s.sah_cost);
         println!("build      {:.1} ms on {} threads", build_ms, threads);
@@ -344,8 +374,9 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
     let text =
         std::fs::read_to_string(&a.rays).map_err(|e| format!("{}: {e}", a.rays.display()))?;
     let rays =
-        oabvh::rays::parse_rays(&a.rays.display().to_string(), &text).map_err(|e| e.to_string())?;
+        oabvh::io::parse_rays(&a.rays.display().to_string(), &text).map_err(|e| e.to_string())?;
     let mesh = load_mesh(&a.mesh)?;
+    let opts = a.tuning.options(a.common.builder, a.common.hull);
     let (bvh, build_ms) = match &a.bvh {
         Some(path) => {
             let bvh = oabvh::io::load(path).map_err(|e| e.to_string())?;
@@ -358,9 +389,9 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
             })?;
             (bvh, 0.0)
         }
-        None => build_with_progress(&mesh, &a.common, a.tuning)?,
+        None => build_with_progress(&mesh, opts.clone())?,
     };
-    let opts = TraceOptions {
+    let trace = TraceOptions {
         push_to_origin: a.push_to_origin,
         ..Default::default()
     };
@@ -372,39 +403,39 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
         None
     };
     let build_ms = build_ms + t.elapsed().as_secs_f64() * 1e3;
+    // Timed as a user traces (no counters); the counters come from a pass of their own.
     let t = Instant::now();
-    let results: Vec<(Option<oabvh::Hit>, Counters)> = rays
+    let hits: Vec<Option<oabvh::Hit>> = rays
         .par_iter()
-        .map(|r| {
-            let mut c = Counters::default();
-            let hit = match &wide {
-                Some(w) => w.intersect_with(r, &mut c),
-                None => bvh.intersect_with(r, opts, &mut c),
-            };
-            (hit, c)
+        .map(|r| match &wide {
+            Some(w) => w.intersect(r),
+            None => bvh.intersect_with(r, trace, &mut Counters::default()),
         })
         .collect();
     let trace_ms = t.elapsed().as_secs_f64() * 1e3;
-    let mut total = Counters::default();
-    results.iter().for_each(|(_, c)| total.add(c));
-    let mut out: Box<dyn Write> = match &a.output {
-        Some(p) => Box::new(std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()))?),
-        None => Box::new(std::io::stdout().lock()),
-    };
-    let mut w = std::io::BufWriter::new(&mut out);
-    for (h, _) in &results {
-        writeln!(w, "{}", oabvh::rays::format_hit(*h)).map_err(|e| format!("writing hits: {e}"))?;
-    }
-    w.flush().map_err(|e| format!("writing hits: {e}"))?;
+    write_hits(a.output.as_ref(), &hits)?;
     if a.stats {
+        let total = rays
+            .par_iter()
+            .map(|r| {
+                let mut c = Counters::default();
+                match &wide {
+                    Some(w) => w.intersect_with(r, &mut c),
+                    None => bvh.intersect_with(r, trace, &mut c),
+                };
+                c
+            })
+            .reduce(Counters::default, |mut a, b| {
+                a.add(&b);
+                a
+            });
         let traced = match wide {
             Some(_) => bench::Traversal::Wide,
             None => bench::Traversal::Binary,
         };
-        let hits = results.iter().filter(|r| r.0.is_some()).count();
         let v = json!({
             "rays": rays.len(),
-            "hits": hits,
+            "hits": hits.iter().filter(|h| h.is_some()).count(),
             "node_tests_per_ray": total.node_tests_per_ray(),
             "tri_tests_per_ray": total.tri_tests_per_ray(),
             "origin_tests_per_ray": total.origin_tests as f64 / total.rays.max(1) as f64,
@@ -413,12 +444,25 @@ fn cmd_trace(a: TraceArgs) -> Result<(), String> {
             "mrays_per_s": rays.len() as f64 / (trace_ms * 1e3).max(1e-9),
             "threads": threads,
             "hull": bvh.hull_kind().name(),
-            "builder": if a.bvh.is_some() { "file" } else { a.common.builder.name() },
+            "builder": if a.bvh.is_some() { "file" } else { opts.builder.name() },
             "traversal": traced.json_name(),
         });
         eprintln!("{v}");
     }
     Ok(())
+}
+
+/// Writes a hit file to `path`, or to stdout.
+fn write_hits(path: Option<&PathBuf>, hits: &[Option<oabvh::Hit>]) -> Result<(), String> {
+    let mut out: Box<dyn Write> = match path {
+        Some(p) => Box::new(std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()))?),
+        None => Box::new(std::io::stdout().lock()),
+    };
+    let mut w = std::io::BufWriter::new(&mut out);
+    for h in hits {
+        writeln!(w, "{}", oabvh::io::format_hit(*h)).map_err(|e| format!("writing hits: {e}"))?;
+    }
+    w.flush().map_err(|e| format!("writing hits: {e}"))
 }
 
 fn main() -> ExitCode {
@@ -440,8 +484,8 @@ fn main() -> ExitCode {
         None => cmd_view(ViewArgs {
             mesh: None,
             common: Common {
-                hull: HullKind::Obb,
-                builder: Builder::Ploc,
+                hull: None,
+                builder: None,
                 threads: None,
             },
             frames: None,

@@ -76,9 +76,9 @@ pub struct RenderArgs {
     #[arg(long)]
     gpu: bool,
     /// Use a hierarchy saved by `oabvh build -o` instead of building one (the file says
-    /// how it was built, so --builder, --hull, --ploc-radius, --ploc-top-split,
-    /// --reinsert, --ploc-cluster, --block-split and --spatial-splits are refused beside it)
-    #[arg(long, conflicts_with_all = ["builder", "hull", "ploc_radius", "ploc_top_split", "reinsert", "ploc_cluster", "block_split", "spatial_splits"])]
+    /// how it was built, so --preset, --builder, --hull and the stage settings are
+    /// refused beside it)
+    #[arg(long, conflicts_with_all = crate::BUILD_FLAGS)]
     bvh: Option<PathBuf>,
     /// Print one JSON line of figures instead of the summary
     #[arg(long)]
@@ -183,7 +183,7 @@ pub fn cmd_render(a: RenderArgs) -> Result<(), String> {
                 .map_err(|e| format!("{}: does not belong to {name}: {e}", path.display()))?;
             (bvh, 0.0)
         }
-        None => build_with_progress(&mesh, &a.common, a.tuning)?,
+        None => build_with_progress(&mesh, a.tuning.options(a.common.builder, a.common.hull))?,
     };
     let scene = Scene::new(&mesh, bvh);
     let mut opts = RenderOptions::new(&scene, a.width, a.height, a.mode);
@@ -204,7 +204,7 @@ pub fn cmd_render(a: RenderArgs) -> Result<(), String> {
     }
     opts.trace.root = match (&a.root, &a.root_path) {
         (Some(r), _) => *r,
-        (None, Some(p)) => scene.bvh.node_at_path(p)?,
+        (None, Some(p)) => scene.bvh.node_at_path(p).map_err(|e| e.to_string())?,
         (None, None) => 0,
     };
     if opts.trace.root as usize >= scene.bvh.nodes.len() {
@@ -243,6 +243,14 @@ pub fn cmd_render(a: RenderArgs) -> Result<(), String> {
         .get(opts.trace.root as usize)
         .copied()
         .unwrap_or(0);
+    let builder_name = match &a.bvh {
+        Some(_) => "file",
+        None => a
+            .tuning
+            .options(a.common.builder, a.common.hull)
+            .builder
+            .name(),
+    };
     if a.json {
         let v = json!({
             "output": a.output.display().to_string(),
@@ -251,7 +259,7 @@ pub fn cmd_render(a: RenderArgs) -> Result<(), String> {
             "height": a.height,
             "mode": a.mode.name(),
             "hull": scene.bvh.hull_kind().name(),
-            "builder": if a.bvh.is_some() { "file" } else { a.common.builder.name() },
+            "builder": builder_name,
             "root": opts.trace.root,
             "root_depth": depth,
             "device": device,
@@ -270,7 +278,7 @@ pub fn cmd_render(a: RenderArgs) -> Result<(), String> {
             a.width,
             a.height,
             a.mode,
-            if a.bvh.is_some() { "file" } else { a.common.builder.name() },
+            builder_name,
             scene.bvh.hull_kind(),
             opts.trace.root,
             s.elapsed.as_secs_f64() * 1e3,

@@ -1,8 +1,9 @@
 //! The `oabvh` binary against SPEC.md: outputs, exit codes and error messages.
 
+use oabvh::brute::brute_force_intersect;
 use oabvh::rays::random_rays;
-use oabvh::traverse::Counters;
-use oabvh::{brute_force_intersect, Mesh};
+use oabvh::Counters;
+use oabvh::Mesh;
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
@@ -225,24 +226,44 @@ fn ploc_cluster_reaches_the_builder() {
     assert!(err.contains("expected hull or aabb"), "{err}");
 }
 
-/// `--block-split` reaches the builder: the JSON reports it (0 by default), 16 builds
-/// another hierarchy over the room (another SAH cost, the same triangles), sizes below
-/// 3 build the same as 0, and a size above 64 is refused.
+/// `--preset` picks the whole build: the JSON reports the preset and the settings it
+/// stands for, `--builder` and the stage flags change them, and an unknown name is bad
+/// usage.
 #[test]
-fn block_split_reaches_the_builder() {
-    let (_, t) = room_file("block-room.obj");
-    let off = build_json(&t, &[]);
-    let on = build_json(&t, &["--block-split", "16"]);
-    let two = build_json(&t, &["--block-split", "2"]);
-    assert_eq!(off["block_split"], 0);
-    assert_eq!(on["block_split"], 16);
-    assert_eq!(on["triangles"], off["triangles"]);
-    assert!(on["sah_cost"] != off["sah_cost"]);
-    assert_eq!(two["sah_cost"], off["sah_cost"]);
-    let out = oabvh(&["build", &t, "--block-split", "65"]);
+fn presets_reach_the_builder() {
+    let (_, t) = room_file("preset-room.obj");
+    let balanced = build_json(&t, &[]);
+    let fast = build_json(&t, &["--preset", "fast"]);
+    let high = build_json(&t, &["--preset", "high-quality"]);
+    assert_eq!(balanced["preset"], "balanced");
+    assert_eq!(
+        (&balanced["builder"], &balanced["hull"]),
+        (&"ploc".into(), &"obb".into())
+    );
+    assert_eq!(fast["preset"], "fast");
+    assert_eq!(fast["ploc_radius"], 2);
+    assert_eq!(fast["ploc_cluster"], "aabb");
+    assert_eq!(fast["ploc_top_split"], 0.0);
+    assert_eq!(high["builder"], "sbvh");
+    // Spatial splits cut some of the room's triangles into pieces.
+    assert!(
+        high["references"].as_u64() > high["triangles"].as_u64(),
+        "{high}"
+    );
+    for v in [&fast, &high] {
+        assert_eq!(v["triangles"], balanced["triangles"]);
+        assert!(v["sah_cost"] != balanced["sah_cost"], "{v}");
+    }
+    let changed = build_json(&t, &["--preset", "fast", "--ploc-radius", "8"]);
+    assert_eq!(changed["ploc_radius"], 8);
+    assert_eq!(changed["ploc_cluster"], "aabb");
+    let out = oabvh(&["build", &t, "--preset", "slow"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("65"), "{err}");
+    assert!(
+        err.contains("expected fast, balanced or high-quality"),
+        "{err}"
+    );
 }
 
 /// `--builder sbvh` cuts triangles within `--spatial-splits` (none for 0), traces
@@ -354,7 +375,7 @@ fn trace_matches_brute_force_and_reports_stats() {
     }
     let ray_file = tmp("rays.txt");
     std::fs::write(&ray_file, &text).unwrap();
-    let parsed = oabvh::rays::parse_rays("rays", &text).unwrap();
+    let parsed = oabvh::io::parse_rays("rays", &text).unwrap();
     let tris = mesh.prepared_triangles();
     for (hull, traversal) in [
         ("obb", "wide"),
@@ -453,6 +474,7 @@ fn saved_hierarchy_traces_the_same() {
     assert!(!String::from_utf8_lossy(&a.stdout).starts_with("-1"));
     // The file says how it was built: build settings beside it are refused, not ignored.
     for flag in [
+        ["--preset", "fast"],
         ["--builder", "sah"],
         ["--hull", "aabb"],
         ["--ploc-radius", "2"],

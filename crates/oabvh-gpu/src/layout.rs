@@ -10,7 +10,8 @@
 
 use crate::context::{Gpu, GpuError};
 use oabvh::glam::Vec3;
-use oabvh::{HullKind, Hulls};
+use oabvh::layout::Hulls;
+use oabvh::HullKind;
 use oabvh_render::Scene;
 use wgpu::util::DeviceExt;
 
@@ -44,7 +45,7 @@ pub struct GpuScene {
     pub bounds: oabvh::Aabb,
 }
 
-fn link(n: &oabvh::Node, i: usize, name: &str) -> Result<u32, GpuError> {
+fn link(n: &oabvh::layout::Node, i: usize, name: &str) -> Result<u32, GpuError> {
     if !n.is_leaf() {
         return Ok(n.first);
     }

@@ -6,9 +6,10 @@ mod common;
 
 use common::{repo_mesh, shared_mesh};
 use oabvh::glam::Vec3;
+use oabvh::layout::{Hulls, Node};
 use oabvh::mesh::{corrugated_roof, RoofParams};
 use oabvh::rays::Camera;
-use oabvh::{build, Aabb, BuildOptions, Builder, Bvh, HullKind, Hulls, Mesh, Node};
+use oabvh::{build, Aabb, BuildOptions, Builder, Bvh, HullKind, Mesh};
 use oabvh_gpu::{render_gpu, shade_gpu, Gpu, GpuError, GpuScene};
 use oabvh_render::{render_cpu, shade_with, Frame, Mode, RenderOptions, Scene, ShadeParams};
 

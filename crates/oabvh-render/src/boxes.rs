@@ -4,7 +4,8 @@
 
 use crate::record::{PixelRecord, MISS};
 use oabvh::glam::Vec3;
-use oabvh::{Bvh, Hulls, Ray};
+use oabvh::layout::Hulls;
+use oabvh::{Bvh, Ray};
 
 /// Entry and exit distances of a ray against the slab box `[lo, hi]` in a frame where the
 /// ray is `o + t·d`, with the axis of each; NaN slabs (ray in a slab plane) are ignored.

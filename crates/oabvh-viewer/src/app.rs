@@ -182,7 +182,7 @@ fn movement(code: KeyCode) -> Option<MoveInput> {
     }
 }
 
-fn parents(nodes: &[oabvh::Node]) -> Vec<u32> {
+fn parents(nodes: &[oabvh::layout::Node]) -> Vec<u32> {
     let mut p = vec![0u32; nodes.len()];
     for (i, n) in nodes.iter().enumerate() {
         if !n.is_leaf() {
@@ -538,8 +538,14 @@ impl App {
                                 self.settings.mode = m;
                             }
                         }),
-                        "hull" => v.parse::<HullKind>().map(|h| self.settings.hull = h),
-                        "builder" => v.parse::<Builder>().map(|b| self.settings.builder = b),
+                        "hull" => v
+                            .parse::<HullKind>()
+                            .map(|h| self.settings.hull = h)
+                            .map_err(|e| e.to_string()),
+                        "builder" => v
+                            .parse::<Builder>()
+                            .map(|b| self.settings.builder = b)
+                            .map_err(|e| e.to_string()),
                         "camera" => match (&self.active, v.as_str()) {
                             (Some(a), "primary" | "inside") => {
                                 let b = &a.scene.bvh.bounds;

@@ -60,7 +60,7 @@ impl Job {
                     Source::Mesh(m, n) => (m, n),
                 };
                 if builder == Builder::Reference {
-                    let limit = BuildOptions::new(builder, hull).reference_max_triangles;
+                    let limit = BuildOptions::new(builder, hull).reference.max_triangles;
                     if mesh.triangles.len() > limit {
                         return Err(format!(
                             "{name}: the reference builder is limited to {limit} triangles ({} here); use ploc or sah",
@@ -68,12 +68,10 @@ impl Job {
                         ));
                     }
                 }
-                let opts = BuildOptions {
-                    progress: Some(Arc::new(move |f: f32| {
+                let opts =
+                    BuildOptions::new(builder, hull).with_progress(Arc::new(move |f: f32| {
                         p.store((f.clamp(0.0, 1.0) * 1e6) as u32, Ordering::Relaxed)
-                    })),
-                    ..BuildOptions::new(builder, hull)
-                };
+                    }));
                 let t = Instant::now();
                 let bvh = build(&mesh, &opts).map_err(|e| format!("{name}: {e}"))?;
                 Ok(Loaded {

@@ -6,10 +6,11 @@
 //! `../shared/meshes`; the teapot and the generated roof always).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use oabvh::geom::{intersect_triangle, PreparedRay};
+use oabvh::layout::Hulls;
 use oabvh::mesh::{corrugated_roof, RoofParams};
 use oabvh::rays::{random_rays, standard_rays};
-use oabvh::{build, BuildOptions, Builder, HullKind, Hulls, Mesh, WideBvh};
+use oabvh::testing::{intersect_triangle, PreparedRay};
+use oabvh::{build, BuildOptions, Builder, HullKind, Mesh, WideBvh};
 use std::hint::black_box;
 
 /// A few thousand rays and hulls or triangles of a real hierarchy, paired up.
@@ -75,10 +76,10 @@ fn triangle_test(c: &mut Criterion) {
         })
     });
     // The same pairs, four triangles per SIMD test (the wide form's leaves).
-    let blocks: Vec<(usize, oabvh::wide::TriBlock)> = pairs
+    let blocks: Vec<(usize, oabvh::layout::TriBlock)> = pairs
         .chunks(4)
         .map(|c| {
-            let mut b = oabvh::wide::TriBlock::EMPTY;
+            let mut b = oabvh::layout::TriBlock::EMPTY;
             for (lane, &(_, k)) in c.iter().enumerate() {
                 b.set(lane, &tris[k]);
             }

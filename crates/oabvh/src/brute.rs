@@ -1,4 +1,5 @@
-//! Brute force: every triangle tested, for comparison and as the ground truth of tests.
+//! Brute force: every triangle tested. The answer every hierarchy must equal, and what
+//! a renderer draws when it is asked to trace without one.
 
 use crate::geom::{intersect_triangle, Hit, PreparedRay, Ray};
 use crate::traverse::Counters;

@@ -1,5 +1,6 @@
 //! The flat hierarchy every builder produces and every consumer reads.
 
+use crate::error::Error;
 use crate::geom::{Aabb, Hull, Obb};
 use crate::mesh::Mesh;
 use glam::Vec3;
@@ -32,12 +33,14 @@ impl fmt::Display for HullKind {
 }
 
 impl FromStr for HullKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self, Error> {
         match s {
             "aabb" => Ok(HullKind::Aabb),
             "obb" => Ok(HullKind::Obb),
-            _ => Err(format!("unknown hull '{s}' (expected obb or aabb)")),
+            _ => Err(Error::Unsupported(format!(
+                "unknown hull '{s}' (expected obb or aabb)"
+            ))),
         }
     }
 }
@@ -223,19 +226,23 @@ impl Bvh {
     /// The node reached from the root by a path of child choices, `0` for a node's first
     /// child and `1` for its second (the empty path is the root): a way to pick a subtree
     /// by depth.
-    pub fn node_at_path(&self, path: &str) -> Result<u32, String> {
+    pub fn node_at_path(&self, path: &str) -> Result<u32, Error> {
         let mut node = 0u32;
         for (depth, ch) in path.chars().enumerate() {
             let n = self.nodes[node as usize];
             let step = match ch {
                 '0' => 0,
                 '1' => 1,
-                _ => return Err(format!("path '{path}': '{ch}' is not 0 or 1")),
+                _ => {
+                    return Err(Error::InvalidHierarchy(format!(
+                        "path '{path}': '{ch}' is not 0 or 1"
+                    )))
+                }
             };
             if n.is_leaf() {
-                return Err(format!(
+                return Err(Error::InvalidHierarchy(format!(
                     "path '{path}': node {node} at depth {depth} is a leaf"
-                ));
+                )));
             }
             node = n.first + step;
         }
@@ -280,22 +287,24 @@ impl Bvh {
     /// once (or, where the build split triangles, its pieces tiling it) and unchanged,
     /// and every node's hull containing every vertex of its subtree (exactly, in f64; of
     /// the pieces, where there are pieces). Returns the first problem found.
-    pub fn validate(&self, mesh: &Mesh) -> Result<(), String> {
+    pub fn validate(&self, mesh: &Mesh) -> Result<(), Error> {
         match &self.hulls {
             Hulls::Aabb(h) => self.validate_with(Some(mesh), h),
             Hulls::Obb(h) => self.validate_with(Some(mesh), h),
         }
+        .map_err(Error::InvalidHierarchy)
     }
 
     /// The checks of [`Bvh::validate`] without a mesh: links, every stored triangle in
     /// exactly one leaf, ids a permutation (with pieces: every id from 0 to the largest,
     /// its pieces tiling its stored triangle), and every hull containing the stored
     /// corners (or pieces) of its subtree. Used for hierarchies read from files.
-    pub fn validate_self(&self) -> Result<(), String> {
+    pub fn validate_self(&self) -> Result<(), Error> {
         match &self.hulls {
             Hulls::Aabb(h) => self.validate_with(None, h),
             Hulls::Obb(h) => self.validate_with(None, h),
         }
+        .map_err(Error::InvalidHierarchy)
     }
 
     fn validate_with<H: Hull>(&self, mesh: Option<&Mesh>, hulls: &[H]) -> Result<(), String> {

@@ -1,4 +1,4 @@
-//! Errors that name the file and the place in it.
+//! The library's one error type: every fallible public function returns [`Result`].
 
 use std::fmt;
 
@@ -70,3 +70,56 @@ impl fmt::Display for InputError {
 }
 
 impl std::error::Error for InputError {}
+
+/// Everything that can go wrong in the library.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Error {
+    /// An input (mesh, ray file, `.oabvh` file) that cannot be read, with the file and,
+    /// where there is one, the line or element that is wrong.
+    Input(InputError),
+    /// A hierarchy that breaks an invariant: a hull that does not contain its subtree, a
+    /// link out of range, a node path that leads nowhere.
+    InvalidHierarchy(String),
+    /// Settings or input that the library does not handle: an empty mesh, a mesh too
+    /// large for the quadratic reference builder, an unknown name.
+    Unsupported(String),
+}
+
+/// The library's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// The input problem, where this is one.
+    pub fn input(&self) -> Option<&InputError> {
+        match self {
+            Error::Input(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::Input(e) => e.fmt(f),
+            Error::InvalidHierarchy(m) => write!(f, "invalid hierarchy: {m}"),
+            Error::Unsupported(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Error::Input(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<InputError> for Error {
+    fn from(e: InputError) -> Self {
+        Error::Input(e)
+    }
+}

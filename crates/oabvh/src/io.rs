@@ -1,6 +1,6 @@
-//! `.oabvh` files: a hierarchy with its triangles, little endian.
+//! Files: `.oabvh` hierarchies and ray files.
 //!
-//! Layout: magic `OABVH\0`, version u16 (1, or 2 with pieces), hull kind u8 (0 AABB,
+//! An `.oabvh` file holds a hierarchy with its triangles, little endian. Layout: magic `OABVH\0`, version u16 (1, or 2 with pieces), hull kind u8 (0 AABB,
 //! 1 OBB), a zero byte, node count u64, triangle count u64, then the nodes (first u32,
 //! count u32), the hulls (AABB: min xyz, max xyz; OBB: centre xyz, three axes xyz, half
 //! extents xyz; f32), the triangle numbers (u32) and the triangles' corners (9 f32 each). Version 2 (written
@@ -9,8 +9,8 @@
 //! imply, and is validated before use.
 
 use crate::bvh::{Bvh, Hulls, Node};
-use crate::error::InputError;
-use crate::geom::{Aabb, Obb};
+use crate::error::{Error, InputError};
+use crate::geom::{Aabb, Hit, Obb, Ray};
 use glam::Vec3;
 use std::path::Path;
 
@@ -70,14 +70,14 @@ pub fn to_bytes(bvh: &Bvh) -> Vec<u8> {
 }
 
 /// Writes a hierarchy to a file.
-pub fn save(bvh: &Bvh, path: impl AsRef<Path>) -> Result<(), InputError> {
+pub fn save(bvh: &Bvh, path: impl AsRef<Path>) -> Result<(), Error> {
     let path = path.as_ref();
     std::fs::write(path, to_bytes(bvh))
-        .map_err(|e| InputError::file(path.display().to_string(), e.to_string()))
+        .map_err(|e| InputError::file(path.display().to_string(), e.to_string()).into())
 }
 
 /// Reads a hierarchy from a file and validates it.
-pub fn load(path: impl AsRef<Path>) -> Result<Bvh, InputError> {
+pub fn load(path: impl AsRef<Path>) -> Result<Bvh, Error> {
     let path = path.as_ref();
     let name = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| InputError::file(&name, e.to_string()))?;
@@ -104,7 +104,11 @@ impl Cursor<'_> {
 }
 
 /// Parses and validates a serialised hierarchy; `name` is used in errors.
-pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
+pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, Error> {
+    parse(name, bytes).map_err(Error::from)
+}
+
+fn parse(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
     if bytes.len() < HEADER || &bytes[..6] != MAGIC {
         return Err(InputError::file(name, "not an .oabvh file (bad magic)"));
     }
@@ -190,6 +194,66 @@ pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Bvh, InputError> {
         pieces,
     };
     bvh.validate_self()
-        .map_err(|e| InputError::file(name, format!("invalid hierarchy: {e}")))?;
+        .map_err(|e| InputError::file(name, e.to_string()))?;
     Ok(bvh)
+}
+
+/// Parses a ray file: `ox oy oz dx dy dz [tmin tmax]` per line (tmin and tmax default to
+/// 0 and infinity), blank lines and `#` comments ignored; `file` names it in errors.
+pub fn parse_rays(file: &str, text: &str) -> Result<Vec<Ray>, Error> {
+    parse_ray_lines(file, text).map_err(Error::from)
+}
+
+fn parse_ray_lines(file: &str, text: &str) -> Result<Vec<Ray>, InputError> {
+    let mut rays = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let vals: Result<Vec<f32>, _> = line
+            .split_ascii_whitespace()
+            .map(str::parse::<f32>)
+            .collect();
+        let vals =
+            vals.map_err(|_| InputError::line(file, i + 1, format!("not a number in '{line}'")))?;
+        if vals.len() != 6 && vals.len() != 8 {
+            return Err(InputError::line(
+                file,
+                i + 1,
+                format!(
+                    "expected 6 or 8 numbers (ox oy oz dx dy dz [tmin tmax]), found {}",
+                    vals.len()
+                ),
+            ));
+        }
+        let mut r = Ray::new(
+            Vec3::new(vals[0], vals[1], vals[2]),
+            Vec3::new(vals[3], vals[4], vals[5]),
+        );
+        if vals.len() == 8 {
+            r.tmin = vals[6];
+            r.tmax = vals[7];
+        }
+        if !r.origin.is_finite() || !r.dir.is_finite() || r.tmin.is_nan() || r.tmax.is_nan() {
+            return Err(InputError::line(
+                file,
+                i + 1,
+                "origin and direction must be finite, tmin and tmax numbers",
+            ));
+        }
+        if r.dir == Vec3::ZERO {
+            return Err(InputError::line(file, i + 1, "direction is zero"));
+        }
+        rays.push(r);
+    }
+    Ok(rays)
+}
+
+/// Formats one line of a hit file: `PRIM T`, or `-1 inf` for a miss.
+pub fn format_hit(h: Option<Hit>) -> String {
+    match h {
+        Some(h) => format!("{} {:e}", h.prim, h.t),
+        None => "-1 inf".to_string(),
+    }
 }

@@ -1,41 +1,60 @@
 //! # oabvh
 //!
 //! Bounding volume hierarchies for ray tracing triangle meshes, built bottom-up by
-//! agglomerative clustering, with oriented bounding boxes (or axis aligned ones) as hulls.
+//! agglomerative clustering (PLOC), with oriented bounding boxes (or axis aligned ones) as
+//! hulls. Every answer is exact: the closest hit is the brute-force closest hit, the same
+//! triangle at the same distance.
 //!
 //! ```
-//! use oabvh::{build, BuildOptions, Builder, HullKind, Mesh, Ray};
-//! use glam::Vec3;
+//! use oabvh::glam::Vec3;
+//! use oabvh::{BuildOptions, Mesh, Ray, WideBvh};
 //!
 //! let mesh = Mesh::embedded(); // the Utah teapot
-//! let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
-//! bvh.validate(&mesh).unwrap();
+//! let bvh = oabvh::build(&mesh, &BuildOptions::balanced())?;
+//! let wide = WideBvh::from_bvh(&bvh)?; // the 8-wide form the CPU traces fastest
+//!
 //! let c = mesh.bounds().center();
-//! let hit = bvh.intersect(&Ray::new(c + Vec3::new(0.0, 0.0, 20.0), Vec3::NEG_Z));
-//! assert!(hit.is_some());
+//! let hit = wide.intersect(&Ray::new(c + Vec3::new(0.0, 0.0, 20.0), Vec3::NEG_Z));
+//! assert_eq!(hit, bvh.intersect(&Ray::new(c + Vec3::new(0.0, 0.0, 20.0), Vec3::NEG_Z)));
+//! println!("{hit:?}");
+//! # Ok::<(), oabvh::Error>(())
 //! ```
+//!
+//! - [`Mesh`] loads `.obj` and `.ply` files ([`Mesh::load`]) or takes arrays
+//!   ([`Mesh::new`]).
+//! - [`build`] makes a binary [`Bvh`] from [`BuildOptions`]: a preset
+//!   ([`BuildOptions::fast`], [`BuildOptions::balanced`], [`BuildOptions::high_quality`]),
+//!   a [`HullKind`] and, for experiments, the stage settings in [`build`](mod@build).
+//! - [`WideBvh`] is the 8-wide tracing form; both answer [`Bvh::intersect`] and
+//!   [`Bvh::occluded`] alike.
+//! - [`io`] saves and loads hierarchies and reads ray files; [`rays`] makes the standard
+//!   cameras and ray sets.
+//! - Every fallible function returns [`Error`].
 
 #![warn(missing_docs)]
 
 pub mod brute;
 pub mod build;
-pub mod bvh;
-pub mod error;
-pub mod geom;
+mod bvh;
+mod cpu;
+mod error;
+mod geom;
 pub mod io;
+pub mod layout;
 mod memory;
 pub mod mesh;
 pub mod rays;
-pub mod rng;
-pub mod traverse;
-pub mod wide;
+mod rng;
+#[cfg(feature = "testing")]
+pub mod testing;
+mod traverse;
+mod wide;
 
-pub use brute::brute_force_intersect;
-pub use build::{build, BuildError, BuildOptions, Builder, ClusterBy};
-pub use bvh::{Bvh, BvhStats, HullKind, Hulls, Node};
-pub use error::{InputError, Location};
+pub use build::{build, BuildOptions, Builder, Preset};
+pub use bvh::{Bvh, BvhStats, HullKind};
+pub use error::{Error, InputError, Location, Result};
 pub use geom::{Aabb, Hit, Obb, Ray};
 pub use glam;
 pub use mesh::Mesh;
 pub use traverse::{Counters, TraceOptions};
-pub use wide::{WideBvh, WideOptions};
+pub use wide::{WideBvh, WideOptions, WideStats};

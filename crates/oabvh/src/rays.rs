@@ -1,7 +1,6 @@
-//! Cameras, the standard ray sets of SPEC.md, random test rays, and ray files.
+//! Cameras, the standard ray sets (primary, inside, diffuse) and random test rays.
 
 use crate::bvh::Bvh;
-use crate::error::InputError;
 use crate::geom::{Aabb, Hit, Ray};
 use crate::mesh::Mesh;
 use crate::rng::Rng;
@@ -152,59 +151,4 @@ pub fn random_rays(mesh: &Mesh, count: usize, seed: u64) -> Vec<Ray> {
             }
         })
         .collect()
-}
-
-/// Parses a ray file (SPEC.md): `ox oy oz dx dy dz [tmin tmax]` per line, `#` comments.
-pub fn parse_rays(file: &str, text: &str) -> Result<Vec<Ray>, InputError> {
-    let mut rays = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let vals: Result<Vec<f32>, _> = line
-            .split_ascii_whitespace()
-            .map(str::parse::<f32>)
-            .collect();
-        let vals =
-            vals.map_err(|_| InputError::line(file, i + 1, format!("not a number in '{line}'")))?;
-        if vals.len() != 6 && vals.len() != 8 {
-            return Err(InputError::line(
-                file,
-                i + 1,
-                format!(
-                    "expected 6 or 8 numbers (ox oy oz dx dy dz [tmin tmax]), found {}",
-                    vals.len()
-                ),
-            ));
-        }
-        let mut r = Ray::new(
-            Vec3::new(vals[0], vals[1], vals[2]),
-            Vec3::new(vals[3], vals[4], vals[5]),
-        );
-        if vals.len() == 8 {
-            r.tmin = vals[6];
-            r.tmax = vals[7];
-        }
-        if !r.origin.is_finite() || !r.dir.is_finite() || r.tmin.is_nan() || r.tmax.is_nan() {
-            return Err(InputError::line(
-                file,
-                i + 1,
-                "origin and direction must be finite, tmin and tmax numbers",
-            ));
-        }
-        if r.dir == Vec3::ZERO {
-            return Err(InputError::line(file, i + 1, "direction is zero"));
-        }
-        rays.push(r);
-    }
-    Ok(rays)
-}
-
-/// Formats one hit-file line (SPEC.md): `PRIM T`, or `-1 inf` for a miss.
-pub fn format_hit(h: Option<Hit>) -> String {
-    match h {
-        Some(h) => format!("{} {:e}", h.prim, h.t),
-        None => "-1 inf".to_string(),
-    }
 }

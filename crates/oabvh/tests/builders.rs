@@ -1,7 +1,8 @@
 //! Builder options and refusals.
 
+use oabvh::build::ClusterBy;
 use oabvh::mesh::{corrugated_roof, random_soup, RoofParams};
-use oabvh::{build, BuildOptions, Builder, ClusterBy, HullKind, Mesh};
+use oabvh::{build, BuildOptions, Builder, HullKind, Mesh};
 use std::sync::{Arc, Mutex};
 
 mod common;
@@ -10,9 +11,10 @@ use common::room;
 #[test]
 fn reference_refuses_large_meshes_clearly() {
     let m = random_soup(100, 1, 1.0, 0.1);
-    let opts = BuildOptions {
-        reference_max_triangles: 50,
-        ..BuildOptions::new(Builder::Reference, HullKind::Obb)
+    let opts = {
+        let mut o = BuildOptions::new(Builder::Reference, HullKind::Obb);
+        o.reference.max_triangles = 50;
+        o
     };
     let e = build(&m, &opts).unwrap_err().to_string();
     assert!(
@@ -62,10 +64,8 @@ fn progress_is_reported_in_order_and_ends_at_one() {
     for b in Builder::ALL {
         let seen = Arc::new(Mutex::new(Vec::new()));
         let s = seen.clone();
-        let opts = BuildOptions {
-            progress: Some(Arc::new(move |f| s.lock().unwrap().push(f))),
-            ..BuildOptions::new(b, HullKind::Aabb)
-        };
+        let opts = BuildOptions::new(b, HullKind::Aabb)
+            .with_progress(Arc::new(move |f| s.lock().unwrap().push(f)));
         build(&m, &opts).unwrap();
         let v = seen.lock().unwrap();
         assert_eq!(v.last(), Some(&1.0), "{b}");
@@ -86,13 +86,11 @@ fn progress_is_reported_in_order_and_ends_at_one() {
 fn reference_ignores_the_top_split() {
     let m = random_soup(400, 9, 5.0, 0.8);
     let tree = |f: f32| {
-        build(
-            &m,
-            &BuildOptions {
-                ploc_top_split: f,
-                ..BuildOptions::new(Builder::Reference, HullKind::Obb)
-            },
-        )
+        build(&m, &{
+            let mut o = BuildOptions::new(Builder::Reference, HullKind::Obb);
+            o.top_split.fraction = f;
+            o
+        })
         .unwrap()
     };
     let (a, b) = (tree(0.0), tree(0.5));
@@ -118,13 +116,17 @@ fn top_split_needs_fewer_tests_than_clustering_to_the_root() {
         .flat_map(|m| [(m, HullKind::Obb), (m, HullKind::Aabb)])
     {
         let tests = |f: f32| {
-            let opts = BuildOptions {
-                ploc_top_split: f,
-                ..BuildOptions::new(Builder::Ploc, hull)
+            let opts = {
+                let mut o = BuildOptions::new(Builder::Ploc, hull);
+                o.top_split.fraction = f;
+                o
             };
             diffuse_tests(m, &opts)
         };
-        let (split, clustered) = (tests(BuildOptions::default().ploc_top_split), tests(0.0));
+        let (split, clustered) = (
+            tests(BuildOptions::default().top_split.fraction),
+            tests(0.0),
+        );
         let said = format!(
             "{} {hull}: {split:.1} tests per ray with the top split, {clustered:.1} without",
             m.name
@@ -160,16 +162,17 @@ fn spatial_splits_need_fewer_tests_within_their_budget() {
         bvh.validate(&room).unwrap();
         let s = bvh.stats();
         assert_eq!(s.triangles, room.len());
-        let budget = (room.len() as f32 * opts.spatial_splits) as usize;
+        let budget = (room.len() as f32 * opts.sbvh.split_budget) as usize;
         assert!(
             s.references > s.triangles && s.references <= s.triangles + budget,
             "{hull}: {} pieces of {} triangles",
             s.references,
             s.triangles
         );
-        let none = BuildOptions {
-            spatial_splits: 0.0,
-            ..opts.clone()
+        let none = {
+            let mut o = opts.clone();
+            o.sbvh.split_budget = 0.0;
+            o
         };
         assert!(build(&room, &none).unwrap().pieces.is_empty());
         let (split, whole) = (diffuse_tests(&room, &opts), diffuse_tests(&room, &none));
@@ -221,9 +224,9 @@ fn broken_pieces_fail_validation() {
         })
         .expect("a cut triangle");
     let fails = |broken: &oabvh::Bvh, with_mesh: &str, alone: &str| {
-        let e = broken.validate(&room).expect_err(with_mesh);
+        let e = broken.validate(&room).expect_err(with_mesh).to_string();
         assert!(e.contains(with_mesh), "{e}");
-        let e = broken.validate_self().expect_err(alone);
+        let e = broken.validate_self().expect_err(alone).to_string();
         assert!(e.contains(alone), "{e}");
     };
     let mut off = bvh.clone();
@@ -245,15 +248,16 @@ fn broken_pieces_fail_validation() {
 /// lower SAH cost and fewer tests per diffuse ray for both hulls.
 #[test]
 fn reinsertion_lowers_the_cost() {
-    let none = |opts: &BuildOptions| BuildOptions {
-        reinsert: 0.0,
-        ..opts.clone()
+    let none = |opts: &BuildOptions| {
+        let mut o = opts.clone();
+        o.top_split.reinsert = 0.0;
+        o
     };
     let bunny = common::repo_mesh("bunny-small.obj");
     for m in [&bunny, &room(), &corrugated_roof(RoofParams::default())] {
         for hull in [HullKind::Aabb, HullKind::Obb] {
             let opts = BuildOptions::new(Builder::Ploc, hull);
-            assert!(opts.reinsert > 0.0);
+            assert!(opts.top_split.reinsert > 0.0);
             let with = build(m, &opts).unwrap();
             with.validate(m).unwrap();
             let without = build(m, &none(&opts)).unwrap();
@@ -302,9 +306,10 @@ fn clustering_by_boxes_fits_oriented_hulls_to_the_box_tree() {
         for builder in [Builder::Ploc, Builder::Reference] {
             let boxes = build(m, &BuildOptions::new(builder, HullKind::Aabb)).unwrap();
             let by_hull = BuildOptions::new(builder, HullKind::Obb);
-            let opts = BuildOptions {
-                ploc_cluster: ClusterBy::Aabb,
-                ..by_hull.clone()
+            let opts = {
+                let mut o = by_hull.clone();
+                o.ploc.cluster_by = ClusterBy::Aabb;
+                o
             };
             let mixed = build(m, &opts).unwrap();
             mixed.validate(m).unwrap();

@@ -39,9 +39,10 @@ fn ploc_top_split_fractions_match_brute_force() {
     let opts: Vec<oabvh::BuildOptions> = [0.0, 0.05, 1.0]
         .into_iter()
         .flat_map(|f| {
-            [oabvh::HullKind::Obb, oabvh::HullKind::Aabb].map(|h| oabvh::BuildOptions {
-                ploc_top_split: f,
-                ..oabvh::BuildOptions::new(oabvh::Builder::Ploc, h)
+            [oabvh::HullKind::Obb, oabvh::HullKind::Aabb].map(|h| {
+                let mut o = oabvh::BuildOptions::new(oabvh::Builder::Ploc, h);
+                o.top_split.fraction = f;
+                o
             })
         })
         .collect();
@@ -80,12 +81,10 @@ fn subtree_trace_matches_brute_force_over_its_triangles() {
                     push_to_origin: i % 2 == 0,
                 };
                 let got = bvh.intersect_with(r, opts, &mut c);
-                let want =
-                    oabvh::brute_force_intersect(&tris, r, &mut Counters::default()).map(|h| {
-                        oabvh::Hit {
-                            prim: prims[h.prim as usize],
-                            t: h.t,
-                        }
+                let want = oabvh::brute::brute_force_intersect(&tris, r, &mut Counters::default())
+                    .map(|h| oabvh::Hit {
+                        prim: prims[h.prim as usize],
+                        t: h.t,
                     });
                 // Brute force numbers the subset 0..; ties go to the smaller mesh number.
                 match (got, want) {
@@ -116,8 +115,16 @@ fn node_paths_are_checked() {
     let m = random_soup(10, 5, 10.0, 1.5);
     let bvh = build(&m, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
     let deep = "0".repeat(40);
-    assert!(bvh.node_at_path(&deep).unwrap_err().contains("is a leaf"));
-    assert!(bvh.node_at_path("2").unwrap_err().contains("not 0 or 1"));
+    assert!(bvh
+        .node_at_path(&deep)
+        .unwrap_err()
+        .to_string()
+        .contains("is a leaf"));
+    assert!(bvh
+        .node_at_path("2")
+        .unwrap_err()
+        .to_string()
+        .contains("not 0 or 1"));
     assert_eq!(bvh.subtree_prims(0).len(), 10);
     assert!(bvh.subtree_prims(u32::MAX).is_empty());
 }

@@ -1,11 +1,13 @@
 //! Hull and triangle tests against exact geometry, watertightness, determinism, and the
 //! properties the OBB fitting promises.
 
-use oabvh::geom::{Aabb, Obb, PreparedRay};
 use oabvh::glam::{Quat, Vec3};
+use oabvh::layout::Hulls;
 use oabvh::mesh::{corrugated_roof, uv_sphere, RoofParams};
-use oabvh::rng::Rng;
-use oabvh::{build, BuildOptions, Builder, HullKind, Hulls, Mesh, Ray};
+use oabvh::testing::PreparedRay;
+use oabvh::testing::Rng;
+use oabvh::{build, BuildOptions, Builder, HullKind, Mesh, Ray};
+use oabvh::{Aabb, Obb};
 
 fn unit_box() -> Aabb {
     Aabb {

@@ -1,13 +1,20 @@
-//! Mesh loading: the SPEC.md numbering, and a clear error for every kind of bad input.
+//! Mesh loading: the triangle numbering, and a clear error for every kind of bad input.
 
 use oabvh::{InputError, Location, Mesh};
 
+/// The input error a loader reports (every loader error is one).
+fn input(e: oabvh::Error) -> InputError {
+    e.input()
+        .cloned()
+        .unwrap_or_else(|| panic!("not an input error: {e}"))
+}
+
 fn obj(text: &str) -> Result<Mesh, InputError> {
-    Mesh::from_obj_bytes("test.obj", text.as_bytes())
+    Mesh::from_obj_bytes("test.obj", text.as_bytes()).map_err(input)
 }
 
 fn ply(bytes: &[u8]) -> Result<Mesh, InputError> {
-    Mesh::from_ply_bytes("test.ply", bytes)
+    Mesh::from_ply_bytes("test.ply", bytes).map_err(input)
 }
 
 fn line_of(e: &InputError) -> Option<usize> {

@@ -4,8 +4,9 @@
 
 mod common;
 use common::*;
+use oabvh::build::ClusterBy;
 use oabvh::rays::{random_rays, Camera};
-use oabvh::{BuildOptions, Builder, ClusterBy, HullKind, Mesh};
+use oabvh::{BuildOptions, Builder, HullKind, Mesh};
 
 fn rays_for(mesh: &Mesh) -> Vec<oabvh::Ray> {
     let mut rays = random_rays(mesh, 100_000, 3);
@@ -39,9 +40,10 @@ fn with_box_clustering(configs: &[(Builder, HullKind)], reference: bool) -> Vec<
         &[Builder::Ploc]
     };
     for &b in clustering {
-        opts.push(BuildOptions {
-            ploc_cluster: ClusterBy::Aabb,
-            ..BuildOptions::new(b, HullKind::Obb)
+        opts.push({
+            let mut o = BuildOptions::new(b, HullKind::Obb);
+            o.ploc.cluster_by = ClusterBy::Aabb;
+            o
         });
     }
     opts

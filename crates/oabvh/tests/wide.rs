@@ -6,9 +6,9 @@
 mod common;
 use common::*;
 use oabvh::glam::Vec3;
+use oabvh::layout::MAX_LEAF;
 use oabvh::mesh::{corrugated_roof, random_soup, RoofParams};
 use oabvh::rays::{random_rays, Camera};
-use oabvh::wide::MAX_LEAF;
 use oabvh::{build, BuildOptions, Builder, Counters, HullKind, Mesh, WideBvh, WideOptions};
 
 fn rays_for(mesh: &Mesh) -> Vec<oabvh::Ray> {
@@ -45,7 +45,8 @@ fn every_collapse_setting_is_exact() {
                 w.validate().unwrap();
                 let s = w.stats();
                 assert!(
-                    s.mean_leaf <= max_leaf as f64 && s.mean_children <= oabvh::wide::WIDTH as f64
+                    s.mean_leaf <= max_leaf as f64
+                        && s.mean_children <= oabvh::layout::WIDTH as f64
                 );
                 if max_leaf == 1 {
                     assert_eq!(s.leaves, mesh.len(), "one triangle per leaf");
@@ -111,7 +112,7 @@ fn validation_catches_a_shrunk_box() {
         assert!(lo.cmple(hi).all());
         let shrunk = p.nodes[3].plane(4, 0) - 0.01 * (hi.y - lo.y).max(1e-3);
         p.nodes[3].set_plane(4, 0, shrunk);
-        let e = WideBvh::from_parts(p).unwrap_err();
+        let e = WideBvh::from_parts(p).unwrap_err().to_string();
         assert!(e.contains("wide node 3: child 0's box"), "{e}");
     }
 }
@@ -130,7 +131,7 @@ fn validation_catches_a_box_in_an_unused_lane() {
         .nodes
         .iter()
         .enumerate()
-        .find(|(_, n)| n.len < oabvh::wide::WIDTH as u32)
+        .find(|(_, n)| n.len < oabvh::layout::WIDTH as u32)
         .expect("some node has fewer than eight children");
     let lane = n.len as usize;
     for q in 0..6 {
@@ -139,7 +140,7 @@ fn validation_catches_a_box_in_an_unused_lane() {
     for q in 0..6 {
         p.nodes[i].set_plane(q, lane, 0.0);
     }
-    let e = WideBvh::from_parts(p).unwrap_err();
+    let e = WideBvh::from_parts(p).unwrap_err().to_string();
     assert!(
         e.contains(&format!("wide node {i}: unused lane {lane}")),
         "{e}"
@@ -156,7 +157,7 @@ fn validation_catches_missing_frames() {
     assert!(w.rotated() && w.frames.len() == w.nodes.len());
     let mut short = w.clone().into_parts();
     short.frames.pop();
-    let e = WideBvh::from_parts(short).unwrap_err();
+    let e = WideBvh::from_parts(short).unwrap_err().to_string();
     assert!(e.contains("node frames for"), "{e}");
     let teapot = repo_mesh("teapot.obj");
     let bvh = build(&teapot, &BuildOptions::new(Builder::Ploc, HullKind::Aabb)).unwrap();
@@ -174,13 +175,13 @@ fn validation_catches_broken_blocks() {
     w.validate().unwrap();
     let mut lost = w.clone().into_parts();
     lost.prim_ids[0] = 1 << 30;
-    let e = WideBvh::from_parts(lost).unwrap_err();
+    let e = WideBvh::from_parts(lost).unwrap_err().to_string();
     assert!(e.contains("lane 0 has triangle number"), "{e}");
     let empty = w.prim_ids.iter().position(|&p| p == u32::MAX);
     let empty = empty.expect("some leaf leaves lanes of its last block empty");
     let mut copied = w.clone().into_parts();
     copied.prim_ids[empty] = w.prim_ids[0];
-    let e = WideBvh::from_parts(copied).unwrap_err();
+    let e = WideBvh::from_parts(copied).unwrap_err().to_string();
     assert!(e.contains("beyond its leaf but is not empty"), "{e}");
 }
 
@@ -229,7 +230,8 @@ fn refusals() {
                 ..Default::default()
             },
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("at most"), "{e}");
     }
     for (tri_cost, rotation_cost, what) in [
@@ -243,20 +245,20 @@ fn refusals() {
             rotation_cost,
             ..Default::default()
         };
-        let e = WideBvh::new(&bvh, &opts).unwrap_err();
+        let e = WideBvh::new(&bvh, &opts).unwrap_err().to_string();
         assert!(e.contains(what), "{e}");
     }
     // A binary hierarchy with one leaf of all 992 triangles.
     let big_leaf = oabvh::Bvh {
-        nodes: vec![oabvh::Node {
+        nodes: vec![oabvh::layout::Node {
             first: 0,
             count: bvh.triangles.len() as u32,
         }],
-        hulls: oabvh::Hulls::Aabb(vec![bvh.bounds]),
+        hulls: oabvh::layout::Hulls::Aabb(vec![bvh.bounds]),
         ..bvh.clone()
     };
     big_leaf.validate(&mesh).unwrap();
-    let e = WideBvh::from_bvh(&big_leaf).unwrap_err();
+    let e = WideBvh::from_bvh(&big_leaf).unwrap_err().to_string();
     assert!(e.contains("binary leaf 0 holds 992 triangles"), "{e}");
     // A valid binary hierarchy whose leaves hold their triangles out of leaf order: the
     // collapse, which relies on that order, refuses it instead of fitting wrong boxes.
@@ -271,11 +273,11 @@ fn refusals() {
         assert_eq!(b.nodes.len(), 3);
         b.nodes.swap(1, 2);
         match &mut b.hulls {
-            oabvh::Hulls::Aabb(h) => h.swap(1, 2),
-            oabvh::Hulls::Obb(h) => h.swap(1, 2),
+            oabvh::layout::Hulls::Aabb(h) => h.swap(1, 2),
+            oabvh::layout::Hulls::Obb(h) => h.swap(1, 2),
         }
         b.validate(&pair).unwrap();
-        let e = WideBvh::from_bvh(&b).unwrap_err();
+        let e = WideBvh::from_bvh(&b).unwrap_err().to_string();
         assert!(e.contains("not stored in one run"), "{hull:?}: {e}");
     }
 }
@@ -296,11 +298,11 @@ fn avx_and_baseline_traversals_agree() {
         let w = WideBvh::new(&bvh, &opts).unwrap();
         assert_eq!(w.rotated(), hull == HullKind::Obb);
         let run = |avx: bool| {
-            oabvh::wide::set_avx(avx);
+            oabvh::testing::set_avx(avx);
             let mut c = Counters::default();
             let hits: Vec<_> = rays.iter().map(|r| w.intersect_with(r, &mut c)).collect();
             let shadows: Vec<bool> = rays.iter().map(|r| w.occluded(r)).collect();
-            oabvh::wide::set_avx(true);
+            oabvh::testing::set_avx(true);
             (hits, shadows, c)
         };
         let (base, avx) = (run(false), run(true));
@@ -343,7 +345,7 @@ fn a_ray_missing_the_root_ends_there() {
         let w = WideBvh::new(&bvh, &opts).unwrap();
         assert_eq!(w.rotated(), rotation_cost == 0.0);
         for avx in [true, false] {
-            oabvh::wide::set_avx(avx);
+            oabvh::testing::set_avx(avx);
             let mut c = Counters::default();
             assert_eq!(w.intersect_with(&away, &mut c), None);
             assert!(!w.occluded(&away));
@@ -355,7 +357,7 @@ fn a_ray_missing_the_root_ends_there() {
             assert!(w.occluded(&into));
             assert!(c.node_tests > w.nodes[0].len as u64 && c.tri_tests > 0);
         }
-        oabvh::wide::set_avx(true);
+        oabvh::testing::set_avx(true);
     }
 }
 
@@ -390,7 +392,7 @@ fn far_origins_hit_exactly() {
 fn check_far_rays(mesh: &Mesh) {
     let b = mesh.bounds();
     let mut rays = Vec::new();
-    let mut rng = oabvh::rng::Rng::new(5);
+    let mut rng = oabvh::testing::Rng::new(5);
     for dist in [5e7f32, 2e8, 1e12] {
         for _ in 0..300 {
             // Aimed at a random point of the box from `dist` away along a random direction.
@@ -442,7 +444,7 @@ fn check_far_rays(mesh: &Mesh) {
 /// occlusion answer, and every node's tests counted once.
 #[test]
 fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
-    use oabvh::wide::{TriBlock, WideNode, WideParts};
+    use oabvh::layout::{TriBlock, WideNode, WideParts};
     const DEPTH: u32 = 30;
     let tri_at = |z: f32| {
         [
@@ -525,7 +527,7 @@ fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
     let truth = brute_hits(&mesh, &[ray])[0].expect("the ray crosses every plane");
     assert_eq!(truth.prim, prim - 1, "the deepest triangle is the nearest");
     for avx in [true, false] {
-        oabvh::wide::set_avx(avx);
+        oabvh::testing::set_avx(avx);
         let mut c = Counters::default();
         assert_eq!(w.intersect_with(&ray, &mut c), Some(truth), "avx {avx}");
         assert!(w.occluded(&ray));
@@ -536,7 +538,7 @@ fn a_ray_that_fills_the_fixed_stack_is_traced_again() {
             "avx {avx}: counted once per node"
         );
     }
-    oabvh::wide::set_avx(true);
+    oabvh::testing::set_avx(true);
 }
 
 /// Oriented frames are kept where they pay for the rotation: on the corrugated roof

@@ -185,7 +185,7 @@ pub(crate) fn cluster<F: Fitter>(
             &mut items,
             &mut children[made..],
             &mut hulls,
-            opts.reinsert,
+            opts.top_split.reinsert,
         )
     };
     BuildTree {

@@ -44,14 +44,7 @@ impl BoxColumns {
 
 /// Whether this CPU runs [`nearest_in_window`].
 pub(crate) fn available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    crate::cpu::avx2_fma()
 }
 
 /// For every cluster i in `rows` with i ≥ `out_from`, writes to `out[i − out_from]` the

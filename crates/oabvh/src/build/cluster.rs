@@ -105,7 +105,7 @@ impl<F: Fitter> Store<'_, F> {
     #[inline(always)]
     unsafe fn merged_shape(&self, a: Cl, b: Cl) -> F::Shape {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        if crate::cpu::avx2_fma() {
             // SAFETY: the CPU was just checked to support the features; the rest as the
             // caller promises.
             return unsafe { self.merged_shape_avx2(a, b) };
@@ -151,7 +151,7 @@ impl<F: Fitter> Store<'_, F> {
     /// As for [`Store::shape`], for every cluster of `cls`, for as long as `g` is read.
     unsafe fn gather(&self, cls: &[Cl], g: &mut Gathered<F::Shape>) {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        if crate::cpu::avx2_fma() {
             // SAFETY: the CPU was just checked to support the features; the rest as the
             // caller promises.
             return unsafe { self.gather_avx2(cls, g) };
@@ -271,7 +271,7 @@ fn best_pairs<F: Fitter>(
     best: &mut [u64],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+    if crate::cpu::avx2_fma() {
         // SAFETY: the CPU was just checked to support the features the function uses.
         return unsafe { best_pairs_avx2(f, shapes, m, rows, r, best) };
     }
@@ -647,7 +647,7 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
             &mut items,
             &mut children[made..],
             &mut hulls,
-            opts.reinsert,
+            opts.top_split.reinsert,
         )
     };
     BuildTree {
@@ -738,10 +738,8 @@ mod tests {
         let tris: Vec<[Vec3; 3]> = (0..mesh.len()).map(|i| mesh.triangle(i)).collect();
         let centroids: Vec<Vec3> = tris.iter().map(|t| (t[0] + t[1] + t[2]) / 3.0).collect();
         let order = super::super::morton::sorted_order(&centroids);
-        let opts = BuildOptions {
-            ploc_top_split: 0.0,
-            ..BuildOptions::default()
-        };
+        let mut opts = BuildOptions::default();
+        opts.top_split.fraction = 0.0;
         let r = match search {
             Search::Window(r) => r,
             Search::All => tris.len(),

@@ -2,7 +2,6 @@
 //! depth first, hulls of the requested kind.
 
 mod binned;
-mod block_split;
 mod box_cluster;
 mod box_search;
 mod cluster;
@@ -19,25 +18,21 @@ mod top_down;
 mod top_split;
 mod tree;
 
-pub use options::{BuildOptions, Builder, ClusterBy, Progress};
+pub use options::{
+    BuildOptions, Builder, ClusterBy, PlocConfig, Preset, Progress, ReferenceConfig, SbvhConfig,
+    TopSplitConfig,
+};
 
 use crate::bvh::{Bvh, HullKind, Hulls};
+use crate::error::Error;
 use crate::mesh::Mesh;
 use fit::{AabbFitter, Fitter, ObbFitter};
 use glam::Vec3;
-use std::fmt;
 
-/// Why a build was refused.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct BuildError(pub String);
-
-impl fmt::Display for BuildError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for BuildError {}
+/// An oriented node keeps the axis aligned frame unless an oriented one has at most this
+/// fraction of its surface area: a rotated box costs a rotation to test, so it must be
+/// clearly smaller (AMD's rule keeps an OBB only where it beats the AABB by about 10 %).
+const KEEP_AABB_RATIO: f32 = 0.9;
 
 fn run<F: Fitter>(
     f: &F,
@@ -50,7 +45,7 @@ fn run<F: Fitter>(
             let (tree, pieces, prims) = sbvh::build(f, tris, opts);
             tree.flatten(tris, Some((&pieces, &prims)), wrap)
         }
-        Builder::Ploc => block_split::ploc_tree(f, tris, opts).flatten(tris, None, wrap),
+        Builder::Ploc => ploc::build(f, tris, opts).flatten(tris, None, wrap),
         Builder::Reference => reference::build(f, tris, opts).flatten(tris, None, wrap),
         Builder::Sah => sah::build(f, tris, opts, wrap),
         Builder::Lbvh => lbvh::build(f, tris, opts, wrap),
@@ -59,19 +54,23 @@ fn run<F: Fitter>(
     bvh
 }
 
-/// Builds a hierarchy over `mesh` with `opts`. Runs on the current rayon thread pool.
-pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, BuildError> {
+/// Builds a hierarchy over `mesh` with `opts`, on the current rayon thread pool. The
+/// same mesh and options give the same hierarchy on any number of threads.
+///
+/// Fails with [`Error::Unsupported`] for an empty mesh, or for the reference builder on
+/// a mesh above [`ReferenceConfig::max_triangles`].
+pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, Error> {
     if mesh.is_empty() {
-        return Err(BuildError(format!(
+        return Err(Error::Unsupported(format!(
             "{}: the mesh has no triangles",
             mesh.name
         )));
     }
-    if opts.builder == Builder::Reference && mesh.len() > opts.reference_max_triangles {
-        return Err(BuildError(format!(
-            "{}: the reference builder is quadratic per round and accepts at most {} triangles; this mesh has {} (use --builder ploc)",
+    if opts.builder == Builder::Reference && mesh.len() > opts.reference.max_triangles {
+        return Err(Error::Unsupported(format!(
+            "{}: the reference builder is quadratic per round and accepts at most {} triangles; this mesh has {} (the PLOC builder has no such limit)",
             mesh.name,
-            opts.reference_max_triangles,
+            opts.reference.max_triangles,
             mesh.len()
         )));
     }
@@ -84,20 +83,20 @@ pub fn build(mesh: &Mesh, opts: &BuildOptions) -> Result<Bvh, BuildError> {
     Ok(match opts.hull {
         HullKind::Aabb => run(&AabbFitter, &tris, opts, Hulls::Aabb),
         HullKind::Obb
-            if opts.ploc_cluster == ClusterBy::Aabb
+            if opts.ploc.cluster_by == ClusterBy::Aabb
                 && matches!(opts.builder, Builder::Ploc | Builder::Reference) =>
         {
             // Clustered by axis aligned boxes, then every hull fitted as an oriented box.
             let tree = match opts.builder {
                 Builder::Reference => reference::build(&AabbFitter, &tris, opts),
-                _ => block_split::ploc_tree(&AabbFitter, &tris, opts),
+                _ => ploc::build(&AabbFitter, &tris, opts),
             };
-            let oriented = tree.refit(&ObbFitter::for_mesh(&tris, opts.obb_keep_aabb_ratio), &tris);
+            let oriented = tree.refit(&ObbFitter::for_mesh(&tris, KEEP_AABB_RATIO), &tris);
             opts.report(1.0);
             oriented.flatten(&tris, None, Hulls::Obb)
         }
         HullKind::Obb => run(
-            &ObbFitter::for_mesh(&tris, opts.obb_keep_aabb_ratio),
+            &ObbFitter::for_mesh(&tris, KEEP_AABB_RATIO),
             &tris,
             opts,
             Hulls::Obb,

@@ -1,4 +1,8 @@
+//! What a build is asked for: a preset, the builder and hull, and advanced settings
+//! grouped by the stage they belong to.
+
 use crate::bvh::HullKind;
+use crate::error::Error;
 use std::fmt;
 use std::str::FromStr;
 use std::sync::Arc;
@@ -6,19 +10,21 @@ use std::sync::Arc;
 /// Which algorithm builds the hierarchy.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Builder {
-    /// PLOC: Morton-sorted clusters, windowed nearest-neighbour search, mutual pairs merge.
+    /// PLOC (Meister and Bittner 2018): Morton-sorted clusters, a windowed
+    /// nearest-neighbour search, mutual pairs merge; the tree above the last clusters is
+    /// split top-down ([`TopSplitConfig`]).
     Ploc,
-    /// Exact agglomerative clustering: every cluster searches all others. Quadratic per
-    /// round; for small meshes and as the quality reference.
+    /// Exact agglomerative clustering (Walter et al. 2008): every cluster searches all
+    /// others. Quadratic per round; for small meshes and as the quality reference.
     Reference,
-    /// Top-down binned SAH over triangle centroids: the conventional baseline.
+    /// Top-down binned SAH over triangle centroids (Wald 2007): the conventional baseline.
     Sah,
-    /// Top-down binned SAH with spatial splits (Stich et al. 2009): a node may also be
-    /// divided by a plane that cuts the triangles crossing it, which then sit in several
-    /// leaves as pieces ([`BuildOptions::spatial_splits`]).
+    /// Binned SAH with spatial splits (Stich et al. 2009): a node may also be divided by
+    /// a plane that cuts the triangles crossing it, which then sit in several leaves as
+    /// pieces ([`SbvhConfig`]).
     Sbvh,
-    /// Linear BVH: Morton order split at the codes' highest differing bit, no cost
-    /// evaluated. The fastest build, the weakest hierarchy.
+    /// Linear BVH (Lauterbach et al. 2009): Morton order split at the codes' highest
+    /// differing bit, no cost evaluated. The fastest build, the weakest hierarchy.
     Lbvh,
 }
 
@@ -32,7 +38,7 @@ impl Builder {
         Builder::Reference,
     ];
 
-    /// The lower-case name used on the command line and in JSON.
+    /// The lower-case name, as [`FromStr`] reads it.
     pub fn name(self) -> &'static str {
         match self {
             Builder::Ploc => "ploc",
@@ -51,27 +57,25 @@ impl fmt::Display for Builder {
 }
 
 impl FromStr for Builder {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "ploc" => Ok(Builder::Ploc),
-            "reference" => Ok(Builder::Reference),
-            "sah" => Ok(Builder::Sah),
-            "sbvh" => Ok(Builder::Sbvh),
-            "lbvh" => Ok(Builder::Lbvh),
-            _ => Err(format!(
-                "unknown builder '{s}' (expected ploc, reference, sah, sbvh or lbvh)"
-            )),
-        }
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self, Error> {
+        Builder::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| {
+                Error::Unsupported(format!(
+                    "unknown builder '{s}' (expected ploc, reference, sah, sbvh or lbvh)"
+                ))
+            })
     }
 }
 
 /// What the clustering builders (PLOC, the reference) compare when a cluster picks its
-/// partner ([`BuildOptions::ploc_cluster`]).
+/// partner.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ClusterBy {
-    /// The merged hull of the kind being built (the default): an oriented build pairs
-    /// clusters by the area of their merged oriented boxes.
+    /// The merged hull of the kind being built: an oriented build pairs clusters by the
+    /// area of their merged oriented boxes.
     #[default]
     Hull,
     /// The merged axis aligned boxes; the hulls are then fitted to that tree, each to its
@@ -80,7 +84,7 @@ pub enum ClusterBy {
 }
 
 impl ClusterBy {
-    /// The name `--ploc-cluster` takes and the JSON reports.
+    /// The lower-case name, as [`FromStr`] reads it.
     pub fn name(self) -> &'static str {
         match self {
             ClusterBy::Hull => "hull",
@@ -96,100 +100,186 @@ impl fmt::Display for ClusterBy {
 }
 
 impl FromStr for ClusterBy {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self, Error> {
         match s {
             "hull" => Ok(ClusterBy::Hull),
             "aabb" => Ok(ClusterBy::Aabb),
-            _ => Err(format!("unknown clustering '{s}' (expected hull or aabb)")),
+            _ => Err(Error::Unsupported(format!(
+                "unknown clustering '{s}' (expected hull or aabb)"
+            ))),
         }
     }
 }
 
-/// The default [`BuildOptions::ploc_top_split`].
-const TOP_DEFAULT: f32 = 0.25;
+/// The named starting points of [`BuildOptions`], from the quickest build to the
+/// hierarchy that traces fastest.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Preset {
+    /// [`BuildOptions::fast`].
+    Fast,
+    /// [`BuildOptions::balanced`], the default.
+    #[default]
+    Balanced,
+    /// [`BuildOptions::high_quality`].
+    HighQuality,
+}
 
-/// The default [`BuildOptions::reinsert`].
-const REINSERT_DEFAULT: f32 = 0.2;
+impl Preset {
+    /// Every preset, quickest build first.
+    pub const ALL: [Preset; 3] = [Preset::Fast, Preset::Balanced, Preset::HighQuality];
 
-/// The default [`BuildOptions::block_split`].
-const BLOCK_SPLIT_DEFAULT: usize = 0;
+    /// The name [`FromStr`] reads: `fast`, `balanced` or `high-quality`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Fast => "fast",
+            Preset::Balanced => "balanced",
+            Preset::HighQuality => "high-quality",
+        }
+    }
 
-/// The default [`BuildOptions::spatial_splits`].
-const SPATIAL_DEFAULT: f32 = 0.3;
+    /// The options this preset stands for.
+    pub fn options(self) -> BuildOptions {
+        match self {
+            Preset::Fast => BuildOptions::fast(),
+            Preset::Balanced => BuildOptions::balanced(),
+            Preset::HighQuality => BuildOptions::high_quality(),
+        }
+    }
+}
+
+impl fmt::Display for Preset {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Preset {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self, Error> {
+        Preset::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| {
+                Error::Unsupported(format!(
+                    "unknown preset '{s}' (expected fast, balanced or high-quality)"
+                ))
+            })
+    }
+}
+
+/// PLOC's clustering stage (Meister and Bittner 2018).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct PlocConfig {
+    /// How many neighbours on each side, in Morton order, a cluster compares when it
+    /// picks its partner (at least 1). Larger finds better partners and builds slower.
+    pub radius: usize,
+    /// What a cluster's partner is chosen by (PLOC and the reference builder).
+    pub cluster_by: ClusterBy,
+}
+
+impl Default for PlocConfig {
+    fn default() -> Self {
+        Self {
+            radius: 8,
+            cluster_by: ClusterBy::Hull,
+        }
+    }
+}
+
+/// PLOC's top split: clustering stops early and the tree above the last clusters is
+/// built top-down by binned SAH over their boxes, then improved by reinsertion (Bittner,
+/// Hapala and Havran 2013).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct TopSplitConfig {
+    /// Clustering stops when this fraction of the triangle count is left as clusters (0
+    /// to 1); 0 clusters all the way to the root and leaves nothing to split.
+    pub fraction: f32,
+    /// At most this fraction of the split tree's nodes (0 to 1) are taken out and put
+    /// back where their boxes add the least area, until a batch of moves no longer pays;
+    /// 0 reinserts none.
+    pub reinsert: f32,
+}
+
+impl Default for TopSplitConfig {
+    fn default() -> Self {
+        Self {
+            fraction: 0.25,
+            reinsert: 0.2,
+        }
+    }
+}
+
+/// The spatial splits of [`Builder::Sbvh`] (Stich et al. 2009).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct SbvhConfig {
+    /// Spatial splits may add at most this fraction of the triangle count as pieces of
+    /// cut triangles (0 to 4; 0 makes it a plain binned SAH build).
+    pub split_budget: f32,
+}
+
+impl Default for SbvhConfig {
+    fn default() -> Self {
+        Self { split_budget: 0.3 }
+    }
+}
+
+/// The exact agglomerative builder, [`Builder::Reference`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct ReferenceConfig {
+    /// Meshes with more triangles than this are refused: the builder is quadratic per
+    /// round.
+    pub max_triangles: usize,
+}
+
+impl Default for ReferenceConfig {
+    fn default() -> Self {
+        Self {
+            max_triangles: 20_000,
+        }
+    }
+}
 
 /// A callback told the fraction of the build done, from 0 to 1.
 pub type Progress = Arc<dyn Fn(f32) + Send + Sync>;
 
-/// How to build a hierarchy.
+/// How to build a hierarchy: start from a preset ([`BuildOptions::fast`],
+/// [`BuildOptions::balanced`], [`BuildOptions::high_quality`]), change the hull or the
+/// builder if need be, and reach the stage settings only for experiments.
+///
+/// ```
+/// use oabvh::{BuildOptions, HullKind};
+/// let mut opts = BuildOptions::fast().with_hull(HullKind::Aabb);
+/// opts.ploc.radius = 4;
+/// # let _ = opts;
+/// ```
 #[derive(Clone)]
+#[non_exhaustive]
 pub struct BuildOptions {
     /// The algorithm.
     pub builder: Builder,
     /// The hull type.
     pub hull: HullKind,
-    /// PLOC: how many neighbours on each side, in Morton order, a cluster looks at.
-    pub ploc_radius: usize,
-    /// PLOC: clustering stops when this fraction of the triangle count is left as
-    /// clusters (at most 1), and the tree above them is split top-down by binned SAH over
-    /// their boxes; 0 clusters all the way to the root. The default, 0.25 (clusters of
-    /// four triangles on average), traced the shared meshes' diffuse rays 1.07–1.13× and
-    /// the corrugated roof's 1.24× as fast as 0, at the same OBB build time on dragon.
-    pub ploc_top_split: f32,
-    /// PLOC: at most this fraction of the nodes of the top split's tree (0 to 1) are
-    /// taken out and put back where their boxes add the least area, those whose
-    /// siblings leave the most of their parent's box unexplained first, until a batch of
-    /// moves saves less than 0.01 % of the cost; where the first batch saves under 1 %
-    /// or all of them under 2 %, the tree is kept as split (the bunny, dragon). 0
-    /// reinserts none, and without a top split there is none. The default, 0.2, lowered
-    /// the SAH cost of sponza's default hierarchy from 70.2 to 61.2 and sibenik's from
-    /// 48.9 to 45.2; 0.5 lowers them 0.6–1.3 % further at 1.18–1.24× the build time,
-    /// no faster to trace (README, What each lever did).
-    pub reinsert: f32,
-    /// PLOC and the reference builder: what a cluster's partner is chosen by. The
-    /// default, [`ClusterBy::Hull`], pairs oriented builds by their merged oriented
-    /// boxes; [`ClusterBy::Aabb`] clusters by axis aligned boxes and fits the oriented
-    /// hulls to that tree afterwards: 0.65–0.76× the default's build time on the shared
-    /// meshes at the same SAH cost within 0.7 %, traced 0.96–1.05× as fast there, but the
-    /// corrugated roof's rays only 0.80–0.94× as fast (README, What each lever did).
-    pub ploc_cluster: ClusterBy,
-    /// PLOC: every subtree of at most this many triangles (up to 64; below 3 none) is
-    /// rebuilt top-down by a full-sweep SAH that counts each side's triangles in blocks
-    /// of four, so that the wide form's leaves are full blocks. 16 takes the wide form's
-    /// leaves from 76–81 % to 88–89 % full on sponza and the bunny and traces diffuse
-    /// rays 1.01–1.09× as fast on the shared meshes (the corrugated roof's 0.95–0.97×),
-    /// at 1.13–1.28× the build time; so the default, 0, does none (README, How it
-    /// works).
-    pub block_split: usize,
-    /// SBVH: spatial splits may add at most this fraction of the triangle count as pieces
-    /// of cut triangles (at most 4; 0 makes it a plain binned SAH build). The default,
-    /// 0.3, needs 3–7 % fewer node and triangle tests per diffuse ray than 0.1 on the
-    /// architectural scenes (sponza 7 %), and 1 at most 0.6 % fewer than 0.3.
-    pub spatial_splits: f32,
-    /// OBB: a node keeps the axis aligned frame unless an oriented one has at most this
-    /// fraction of its surface area.
-    pub obb_keep_aabb_ratio: f32,
-    /// Reference builder: refuse meshes with more triangles than this (it is quadratic).
-    pub reference_max_triangles: usize,
+    /// PLOC's clustering (and the reference builder's choice of partner).
+    pub ploc: PlocConfig,
+    /// PLOC's top-down split of the tree above its last clusters.
+    pub top_split: TopSplitConfig,
+    /// SBVH's spatial splits.
+    pub sbvh: SbvhConfig,
+    /// The reference builder's size limit.
+    pub reference: ReferenceConfig,
     /// Called now and then with the fraction done.
     pub progress: Option<Progress>,
 }
 
 impl Default for BuildOptions {
+    /// [`BuildOptions::balanced`].
     fn default() -> Self {
-        Self {
-            builder: Builder::Ploc,
-            hull: HullKind::Obb,
-            ploc_radius: 8,
-            ploc_top_split: TOP_DEFAULT,
-            spatial_splits: SPATIAL_DEFAULT,
-            reinsert: REINSERT_DEFAULT,
-            ploc_cluster: ClusterBy::Hull,
-            block_split: BLOCK_SPLIT_DEFAULT,
-            obb_keep_aabb_ratio: 0.9,
-            reference_max_triangles: 20_000,
-            progress: None,
-        }
+        Self::balanced()
     }
 }
 
@@ -198,32 +288,85 @@ impl fmt::Debug for BuildOptions {
         f.debug_struct("BuildOptions")
             .field("builder", &self.builder)
             .field("hull", &self.hull)
-            .field("ploc_radius", &self.ploc_radius)
-            .field("ploc_top_split", &self.ploc_top_split)
-            .field("spatial_splits", &self.spatial_splits)
-            .field("reinsert", &self.reinsert)
-            .field("ploc_cluster", &self.ploc_cluster)
-            .field("block_split", &self.block_split)
-            .field("obb_keep_aabb_ratio", &self.obb_keep_aabb_ratio)
-            .field("reference_max_triangles", &self.reference_max_triangles)
+            .field("ploc", &self.ploc)
+            .field("top_split", &self.top_split)
+            .field("sbvh", &self.sbvh)
+            .field("reference", &self.reference)
             .finish_non_exhaustive()
     }
 }
 
 impl BuildOptions {
-    /// Options for a builder and hull, everything else default.
+    /// The default: PLOC with oriented boxes, clustered by their merged oriented boxes,
+    /// with a top split and reinsertion.
+    pub fn balanced() -> Self {
+        Self {
+            builder: Builder::Ploc,
+            hull: HullKind::Obb,
+            ploc: PlocConfig::default(),
+            top_split: TopSplitConfig::default(),
+            sbvh: SbvhConfig::default(),
+            reference: ReferenceConfig::default(),
+            progress: None,
+        }
+    }
+
+    /// The quickest build that still clusters: PLOC with a search radius of 2, clustered
+    /// by axis aligned boxes (oriented hulls, where asked for, fitted to that tree
+    /// afterwards) all the way to the root. For scenes rebuilt often.
+    pub fn fast() -> Self {
+        let mut o = Self::balanced();
+        o.ploc = PlocConfig {
+            radius: 2,
+            cluster_by: ClusterBy::Aabb,
+        };
+        o.top_split = TopSplitConfig {
+            fraction: 0.0,
+            reinsert: 0.0,
+        };
+        o
+    }
+
+    /// The fewest tests per ray, for the slowest build: binned SAH with spatial splits
+    /// (Stich et al. 2009) and oriented boxes.
+    pub fn high_quality() -> Self {
+        Self {
+            builder: Builder::Sbvh,
+            ..Self::balanced()
+        }
+    }
+
+    /// The balanced settings for a chosen builder and hull.
     pub fn new(builder: Builder, hull: HullKind) -> Self {
         Self {
             builder,
             hull,
-            ..Self::default()
+            ..Self::balanced()
+        }
+    }
+
+    /// The same options with another hull type.
+    pub fn with_hull(self, hull: HullKind) -> Self {
+        Self { hull, ..self }
+    }
+
+    /// The same options with another builder.
+    pub fn with_builder(self, builder: Builder) -> Self {
+        Self { builder, ..self }
+    }
+
+    /// The same options, with `progress` told the fraction done now and then.
+    pub fn with_progress(self, progress: Progress) -> Self {
+        Self {
+            progress: Some(progress),
+            ..self
         }
     }
 
     /// PLOC: how many clusters are left to the top-down split for `n` triangles (1: none).
     pub(crate) fn top_clusters(&self, n: usize) -> usize {
-        let f = if self.ploc_top_split.is_finite() {
-            self.ploc_top_split.clamp(0.0, 1.0)
+        let f = if self.top_split.fraction.is_finite() {
+            self.top_split.fraction.clamp(0.0, 1.0)
         } else {
             0.0
         };
@@ -232,8 +375,8 @@ impl BuildOptions {
 
     /// SBVH: how many pieces spatial splits may add for `n` triangles.
     pub(crate) fn spatial_budget(&self, n: usize) -> usize {
-        let f = if self.spatial_splits.is_finite() {
-            self.spatial_splits.clamp(0.0, 4.0)
+        let f = if self.sbvh.split_budget.is_finite() {
+            self.sbvh.split_budget.clamp(0.0, 4.0)
         } else {
             0.0
         };

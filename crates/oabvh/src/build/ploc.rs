@@ -23,7 +23,7 @@ pub(crate) fn build<F: Fitter>(
         f,
         tris,
         order,
-        Search::Window(opts.ploc_radius.max(1)),
+        Search::Window(opts.ploc.radius.max(1)),
         opts,
     )
 }

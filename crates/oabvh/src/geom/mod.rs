@@ -66,8 +66,6 @@ pub trait Hull: Copy + Default + Send + Sync + std::fmt::Debug + 'static {
     fn contains_point(&self, p: glam::Vec3) -> bool;
     /// Fast containment, allowed to round either way (used by heuristics only).
     fn contains_point_approx(&self, p: glam::Vec3) -> bool;
-    /// Surface area.
-    fn surface_area(&self) -> f32;
 }
 
 impl Hull for Aabb {
@@ -82,9 +80,6 @@ impl Hull for Aabb {
     fn contains_point_approx(&self, p: glam::Vec3) -> bool {
         Aabb::contains_point(self, p)
     }
-    fn surface_area(&self) -> f32 {
-        Aabb::surface_area(self)
-    }
 }
 
 impl Hull for Obb {
@@ -98,8 +93,5 @@ impl Hull for Obb {
     #[inline]
     fn contains_point_approx(&self, p: glam::Vec3) -> bool {
         Obb::contains_point_approx(self, p)
-    }
-    fn surface_area(&self) -> f32 {
-        Obb::surface_area(self)
     }
 }

@@ -1,4 +1,4 @@
-//! Triangle meshes: positions and triangles in file order (see SPEC.md for the numbering).
+//! Triangle meshes: positions and triangles in file order, and generated test scenes.
 
 mod generate;
 mod obj;
@@ -6,7 +6,7 @@ mod ply;
 
 pub use generate::{clutter_room, corrugated_roof, random_soup, uv_sphere, RoofParams};
 
-use crate::error::InputError;
+use crate::error::{Error, InputError};
 use crate::geom::Aabb;
 use glam::Vec3;
 use std::path::Path;
@@ -14,8 +14,8 @@ use std::path::Path;
 /// The teapot (Martin Newell, 1975; public domain), embedded as the default mesh.
 const EMBEDDED_TEAPOT: &str = include_str!("../../assets/teapot.obj");
 
-/// An indexed triangle mesh. Triangle `i` is `triangles[i]`, numbered as SPEC.md says:
-/// file order, polygons split into fans.
+/// An indexed triangle mesh. Triangle `i` is `triangles[i]`: triangles are numbered in
+/// file order, a polygon of k corners v0 … v(k−1) split into the fan (v0, vi, vi+1).
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
     /// Vertex positions, all finite.
@@ -33,7 +33,7 @@ impl Mesh {
         name: impl Into<String>,
         positions: Vec<Vec3>,
         triangles: Vec<[u32; 3]>,
-    ) -> Result<Self, InputError> {
+    ) -> Result<Self, Error> {
         let mesh = Self {
             positions,
             triangles,
@@ -44,8 +44,11 @@ impl Mesh {
     }
 
     /// Loads a `.obj` or `.ply` file, chosen by extension.
-    pub fn load(path: impl AsRef<Path>) -> Result<Self, InputError> {
-        let path = path.as_ref();
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, Error> {
+        Self::read(path.as_ref()).map_err(Error::from)
+    }
+
+    fn read(path: &Path) -> Result<Self, InputError> {
         let name = path.display().to_string();
         let ext = path
             .extension()
@@ -75,14 +78,14 @@ impl Mesh {
     }
 
     /// Parses Wavefront OBJ text; `name` is used in error messages.
-    pub fn from_obj_bytes(name: &str, bytes: &[u8]) -> Result<Self, InputError> {
+    pub fn from_obj_bytes(name: &str, bytes: &[u8]) -> Result<Self, Error> {
         let mesh = obj::parse(name, bytes)?;
         mesh.check()?;
         Ok(mesh)
     }
 
     /// Parses a PLY file (ASCII or binary) from memory; `name` is used in error messages.
-    pub fn from_ply_bytes(name: &str, bytes: &[u8]) -> Result<Self, InputError> {
+    pub fn from_ply_bytes(name: &str, bytes: &[u8]) -> Result<Self, Error> {
         let mesh = ply::parse(name, std::io::Cursor::new(bytes), bytes.len() as u64)?;
         mesh.check()?;
         Ok(mesh)
@@ -165,8 +168,9 @@ impl Mesh {
 }
 
 /// A triangle ready for the watertight test: unchanged, or, when it has zero area,
-/// collapsed onto its first corner so that no ray ever hits it (SPEC.md).
-pub fn prepared_triangle(t: [Vec3; 3]) -> [Vec3; 3] {
+/// collapsed onto its first corner so that no ray ever hits it (a degenerate triangle
+/// keeps its number and is never hit).
+pub(crate) fn prepared_triangle(t: [Vec3; 3]) -> [Vec3; 3] {
     if crate::geom::is_degenerate(&t) {
         [t[0]; 3]
     } else {

@@ -832,8 +832,9 @@ fn round_up(x: f64) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::layout::Node;
     use crate::mesh::{corrugated_roof, random_soup, Mesh, RoofParams};
-    use crate::{build, BuildOptions, Builder, HullKind, Node};
+    use crate::{build, BuildOptions, Builder, HullKind};
 
     /// The builder and hull pairs the tests collapse.
     const KINDS: [(Builder, HullKind); 3] = [

@@ -20,9 +20,11 @@ mod lanes;
 mod traverse;
 
 pub use blocks::{TriBlock, LANES};
+#[cfg(feature = "testing")]
 pub use traverse::set_avx;
 
 use crate::bvh::{Bvh, HullKind};
+use crate::error::Error;
 use crate::geom::rotations::{Frame, IDENTITY};
 use glam::{DVec3, Vec3, Vec3A};
 
@@ -230,13 +232,13 @@ pub(crate) fn to_frame(rot: &Frame, c: Vec3, p: Vec3) -> DVec3 {
 impl WideBvh {
     /// Collapses `bvh` into a wide hierarchy. Fails for leaves of more than
     /// [`MAX_LEAF`] triangles or more than [`MAX_TRIANGLES`] triangles.
-    pub fn new(bvh: &Bvh, opts: &WideOptions) -> Result<Self, String> {
-        collapse::collapse(bvh, opts)
+    pub fn new(bvh: &Bvh, opts: &WideOptions) -> Result<Self, Error> {
+        collapse::collapse(bvh, opts).map_err(Error::Unsupported)
     }
 
     /// A hierarchy made or changed outside [`WideBvh::new`], after [`WideBvh::validate`]
     /// has accepted it (its error otherwise).
-    pub fn from_parts(parts: WideParts) -> Result<Self, String> {
+    pub fn from_parts(parts: WideParts) -> Result<Self, Error> {
         let w = WideBvh { parts };
         w.validate()?;
         Ok(w)
@@ -306,7 +308,7 @@ impl WideBvh {
     }
 
     /// [`WideBvh::new`] with default options.
-    pub fn from_bvh(bvh: &Bvh) -> Result<Self, String> {
+    pub fn from_bvh(bvh: &Bvh) -> Result<Self, Error> {
         Self::new(bvh, &WideOptions::default())
     }
 
@@ -358,7 +360,12 @@ impl WideBvh {
     /// triangle number once, or at least once where the build split triangles) and that
     /// every child box holds every vertex (of the pieces, where split) under it, exactly
     /// by its definition.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
+        self.check_all().map_err(Error::InvalidHierarchy)
+    }
+
+    /// [`WideBvh::validate`]'s checks, the first problem found.
+    fn check_all(&self) -> Result<(), String> {
         // The lengths, child counts, unused lanes and ranges first.
         self.check_links()?;
         let nn = self.nodes.len();
@@ -497,7 +504,7 @@ mod tests {
             let mut p = parts.clone();
             change(&mut p);
             let made = WideBvh::checked(p.clone()).unwrap_err();
-            let handed = WideBvh::from_parts(p).unwrap_err();
+            let handed = WideBvh::from_parts(p).unwrap_err().to_string();
             (made, handed)
         };
         let nn = parts.nodes.len() as u32;

@@ -653,22 +653,12 @@ const AVX_UNKNOWN: u8 = 0;
 const AVX_ON: u8 = 1;
 const AVX_OFF: u8 = 2;
 
-/// Whether the CPU has what the AVX2 path needs.
-fn cpu_has_avx() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::is_x86_feature_detected!("avx2")
-        && std::is_x86_feature_detected!("fma")
-        && std::is_x86_feature_detected!("popcnt")
-        && std::is_x86_feature_detected!("bmi1")
-        && std::is_x86_feature_detected!("bmi2")
-        && std::is_x86_feature_detected!("lzcnt");
-    #[cfg(not(target_arch = "x86_64"))]
-    false
-}
+use crate::cpu::avx2_traversal as cpu_has_avx;
 
 /// Lets the wide traversal use AVX2 and FMA where the CPU has them (the default) or keeps
 /// it to the SSE baseline, for tests and comparisons: both return the same hits; the
 /// counts differ only where a grazing ray enters a box one path's rounding skips.
+#[cfg_attr(not(feature = "testing"), allow(dead_code))]
 pub fn set_avx(allowed: bool) {
     let path = if allowed && cpu_has_avx() {
         AVX_ON

@@ -1,10 +1,9 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use oabvh::traverse::{Counters, TraceOptions};
-use oabvh::{
-    brute_force_intersect, build, BuildOptions, Builder, Hit, HullKind, Mesh, Ray, WideBvh,
-};
+use oabvh::brute::brute_force_intersect;
+use oabvh::{build, BuildOptions, Builder, Hit, HullKind, Mesh, Ray, WideBvh};
+use oabvh::{Counters, TraceOptions};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -86,7 +85,7 @@ pub fn check_options_against_brute(mesh: &Mesh, rays: &[Ray], options: &[BuildOp
     );
     for opts in options {
         let (builder, hull) = (opts.builder, opts.hull);
-        if builder == Builder::Reference && mesh.len() > opts.reference_max_triangles {
+        if builder == Builder::Reference && mesh.len() > opts.reference.max_triangles {
             continue;
         }
         let bvh = build(mesh, opts).unwrap();
@@ -143,7 +142,7 @@ pub fn check_options_against_brute(mesh: &Mesh, rays: &[Ray], options: &[BuildOp
             bad.is_empty(),
             "{} {builder}+{hull} (top split {}): {} of {} rays differ from brute force, first: {}",
             mesh.name,
-            opts.ploc_top_split,
+            opts.top_split.fraction,
             bad.len(),
             rays.len(),
             bad[0]
@@ -151,7 +150,7 @@ pub fn check_options_against_brute(mesh: &Mesh, rays: &[Ray], options: &[BuildOp
         eprintln!(
             "{} {builder}+{hull} (top split {}): {} rays ({hits} hits) agree with brute force",
             mesh.name,
-            opts.ploc_top_split,
+            opts.top_split.fraction,
             rays.len()
         );
     }
