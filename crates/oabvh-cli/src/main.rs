@@ -1,4 +1,5 @@
-//! The `oabvh` command line (SPEC.md): build, trace, render, view and bench hierarchies.
+//! The `oabvh` command line: build, trace, render, view and bench hierarchies (its files
+//! and JSON output: docs/formats.md).
 
 mod bench;
 mod render;

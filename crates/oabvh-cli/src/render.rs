@@ -29,7 +29,7 @@ pub struct RenderArgs {
     /// Image height
     #[arg(long, default_value_t = 1024)]
     height: u32,
-    /// Camera preset (SPEC.md) for the traced subtree's bounds: primary or inside;
+    /// Camera preset (docs/formats.md) for the traced subtree's bounds: primary or inside;
     /// --eye/--target override it
     #[arg(long, default_value = "primary")]
     camera: String,

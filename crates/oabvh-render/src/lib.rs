@@ -1,9 +1,9 @@
 //! # oabvh-render
 //!
-//! Seeing a hierarchy: cameras, the design report's visual modes (normals, traversal
-//! cost, hulls only, brute force), colour maps with legends, and a multithreaded CPU
-//! renderer. The GPU renderer (`oabvh-gpu`) writes the same [`PixelRecord`]s, so both are
-//! shaded by the same code here and their images compare pixel by pixel.
+//! Seeing a hierarchy: cameras, the visual modes (normals, traversal cost, hulls only,
+//! brute force), colour maps with legends, and a multithreaded CPU renderer. The GPU
+//! renderer (`oabvh-gpu`) writes the same [`PixelRecord`]s, so both are shaded by the
+//! same code here and their images compare pixel by pixel.
 //!
 //! ```
 //! use oabvh::{build, BuildOptions, Builder, HullKind, Mesh};

@@ -1,4 +1,5 @@
-//! The report's visual modes and everything else that decides what an image shows.
+//! The visual modes (docs/design.md, "Rendering") and everything else that decides what
+//! an image shows.
 
 use crate::scene::Scene;
 use oabvh::rays::Camera;
@@ -115,7 +116,7 @@ pub struct RenderOptions {
 }
 
 impl RenderOptions {
-    /// Defaults for a scene: the SPEC.md `primary` camera, all triangles for brute force,
+    /// Defaults for a scene: the standard `primary` camera, all triangles for brute force,
     /// the whole hierarchy, legend on.
     pub fn new(scene: &Scene, width: u32, height: u32, mode: Mode) -> Self {
         Self {

@@ -10,7 +10,7 @@ use image::RgbaImage;
 use oabvh::glam::Vec3;
 use rayon::prelude::*;
 
-/// The colour the report uses for tests made after the closest hit was found.
+/// The colour of the tests made after the closest hit was found (climb-out).
 pub const CLIMB_OUT_RED: [u8; 4] = [255, 32, 32, 255];
 
 /// Brightness (of 256) of a box face by the box axis it is normal to.

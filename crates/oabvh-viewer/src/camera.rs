@@ -53,7 +53,8 @@ impl FlyCamera {
         }
     }
 
-    /// The SPEC.md `primary` view of a box, at a speed that crosses it in about 4 s.
+    /// The standard `primary` view of a box (docs/formats.md), at a speed that crosses it
+    /// in about 4 s.
     pub fn framing(b: &Aabb) -> Self {
         let c = Camera::primary(b);
         Self::look_at(c.eye, c.target, (b.extent().length() * 0.25).max(1e-6))

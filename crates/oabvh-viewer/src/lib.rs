@@ -1,9 +1,9 @@
 //! # oabvh-viewer
 //!
-//! The design report's app: fly through a mesh with W-A-S-D and the mouse while the GPU
-//! traces every frame through the hierarchy, and inspect how its hulls fit — normals,
-//! traversal cost, boxes only, brute force, one subtree at a time. winit 0.30 for the
-//! window, egui 0.37 for the panel, wgpu 30 (through `oabvh-gpu`) for the tracing.
+//! The viewer: fly through a mesh with W-A-S-D and the mouse while the GPU traces every
+//! frame through the hierarchy, and inspect how its hulls fit — normals, traversal cost,
+//! boxes only, brute force, one subtree at a time. winit 0.30 for the window, egui 0.37
+//! for the panel, wgpu 30 (through `oabvh-gpu`) for the tracing.
 
 #![warn(missing_docs)]
 

@@ -10,7 +10,7 @@
 //! drop mesh.obj       # as if the file were dropped on the window
 //! open mesh.obj       # as if typed into the panel's path field
 //! set mode cost       # mode normals|cost|boxes|brute, hull obb|aabb, builder ploc|sah|reference,
-//!                     # camera primary|inside (the SPEC.md views of the mesh)
+//!                     # camera primary|inside (the standard views of the mesh)
 //! screenshot out.png  # write the current frame
 //! quit
 //! ```

@@ -6,7 +6,7 @@ use oabvh_render::{colormap_lut, CostMetric, Mode};
 /// Settings the panel edits.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
-    /// Normals, cost or boxes (brute force is its own toggle, as in the report).
+    /// Normals, cost or boxes (brute force is its own toggle).
     pub mode: Mode,
     /// Trace the first `brute_triangles` triangles by brute force instead.
     pub brute: bool,

@@ -149,7 +149,7 @@ pub struct BvhStats {
     pub leaves: usize,
     /// Largest number of edges from the root to a leaf.
     pub depth: usize,
-    /// SAH cost with C_node = C_tri = 1 (SPEC.md).
+    /// SAH cost with C_node = C_tri = 1 (defined in docs/formats.md, "Measures").
     pub sah_cost: f64,
     /// Bytes of its arrays as traced (nodes, hulls, triangle numbers, stored triangles
     /// and pieces; lengths, not capacities): what it needs beyond the mesh, which tracing
@@ -174,7 +174,7 @@ impl Bvh {
     }
 
     /// SAH cost: Σ inner SA/SA(root) + Σ leaves count·SA/SA(root), SA of each node's own
-    /// hull (SPEC.md).
+    /// hull (docs/formats.md, "Measures").
     pub fn sah_cost(&self) -> f64 {
         let root = self.hulls.surface_area(0) as f64;
         if root <= 0.0 {

@@ -1,12 +1,13 @@
 //! Files: `.oabvh` hierarchies and ray files.
 //!
-//! An `.oabvh` file holds a hierarchy with its triangles, little endian. Layout: magic `OABVH\0`, version u16 (1, or 2 with pieces), hull kind u8 (0 AABB,
-//! 1 OBB), a zero byte, node count u64, triangle count u64, then the nodes (first u32,
-//! count u32), the hulls (AABB: min xyz, max xyz; OBB: centre xyz, three axes xyz, half
-//! extents xyz; f32), the triangle numbers (u32) and the triangles' corners (9 f32 each). Version 2 (written
-//! where the build split triangles) then has each triangle's piece (9 f32 each,
-//! [`Bvh::pieces`]). A file is read only when its length is exactly what its counts
-//! imply, and is validated before use.
+//! An `.oabvh` file (docs/formats.md) holds a hierarchy with its triangles, little
+//! endian. Layout: magic `OABVH\0`, version u16 (1, or 2 with pieces), hull kind u8 (0
+//! AABB, 1 OBB), a zero byte, node count u64, triangle count u64, then the nodes (first
+//! u32, count u32), the hulls (AABB: min xyz, max xyz; OBB: centre xyz, three axes xyz,
+//! half extents xyz; f32), the triangle numbers (u32) and the triangles' corners (9 f32
+//! each). Version 2 (written where the build split triangles) then has each triangle's
+//! piece (9 f32 each, [`Bvh::pieces`]). A file is read only when its length is exactly
+//! what its counts imply, and is validated before use.
 
 use crate::bvh::{Bvh, Hulls, Node};
 use crate::error::{Error, InputError};

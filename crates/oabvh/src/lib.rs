@@ -22,7 +22,7 @@
 //!
 //! - [`Mesh`] loads `.obj` and `.ply` files ([`Mesh::load`]) or takes arrays
 //!   ([`Mesh::new`]).
-//! - [`build`] makes a binary [`Bvh`] from [`BuildOptions`]: a preset
+//! - [`build()`] makes a binary [`Bvh`] from [`BuildOptions`]: a preset
 //!   ([`BuildOptions::fast`], [`BuildOptions::balanced`], [`BuildOptions::high_quality`]),
 //!   a [`HullKind`] and, for experiments, the stage settings in [`build`](mod@build).
 //! - [`WideBvh`] is the 8-wide tracing form; both answer [`Bvh::intersect`] and

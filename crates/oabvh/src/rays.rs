@@ -22,7 +22,7 @@ pub struct Camera {
 
 impl Camera {
     /// A camera from `eye` to `target` with 60° field of view and up +Y, or +Z when the
-    /// view is within about 8° of vertical (SPEC.md).
+    /// view is within about 8° of vertical (docs/formats.md).
     pub fn look_at(eye: Vec3, target: Vec3) -> Self {
         let fwd = (target - eye).normalize_or(Vec3::NEG_Z);
         let up = if fwd.y.abs() > 8f32.to_radians().cos() {
@@ -38,14 +38,14 @@ impl Camera {
         }
     }
 
-    /// The SPEC.md `primary` camera for a mesh with bounding box `b`.
+    /// The standard `primary` camera (docs/formats.md) for a mesh with bounding box `b`.
     pub fn primary(b: &Aabb) -> Self {
         let c = b.center();
         let l = b.extent().length();
         Self::look_at(c + 0.9 * l * Vec3::new(0.55, 0.35, 0.75).normalize(), c)
     }
 
-    /// The SPEC.md `inside` camera for a mesh with bounding box `b`.
+    /// The standard `inside` camera (docs/formats.md) for a mesh with bounding box `b`.
     pub fn inside(b: &Aabb) -> Self {
         let c = b.center();
         Self::look_at(c, c + Vec3::new(1.0, -0.15, 0.3))
@@ -75,8 +75,8 @@ impl Camera {
 /// The names of the standard ray sets.
 pub const RAY_SETS: [&str; 3] = ["primary", "inside", "diffuse"];
 
-/// A standard ray set of SPEC.md at `res`×`res`: `primary`, `inside` or `diffuse` (which
-/// traces the other two with `bvh` to find its origins). Deterministic.
+/// A standard ray set (docs/formats.md) at `res`×`res`: `primary`, `inside` or `diffuse`
+/// (which traces the other two with `bvh` to find its origins). Deterministic.
 pub fn standard_rays(name: &str, mesh: &Mesh, bvh: &Bvh, res: u32) -> Option<Vec<Ray>> {
     let b = mesh.bounds();
     match name {
@@ -92,7 +92,7 @@ pub fn standard_rays(name: &str, mesh: &Mesh, bvh: &Bvh, res: u32) -> Option<Vec
 }
 
 /// One cosine-weighted bounce from each hit of `incoming`, about the geometric normal
-/// turned to face the ray, the origin lifted 1e-4·L off the surface (SPEC.md).
+/// turned to face the ray, the origin lifted 1e-4·L off the surface (docs/formats.md).
 pub fn diffuse_rays(
     mesh: &Mesh,
     bounds: &Aabb,

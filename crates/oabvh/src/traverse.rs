@@ -1,6 +1,7 @@
-//! The ordered stack traversal of the design report: an optional first phase that pushes
-//! down to the deepest node holding the ray origin (siblings saved for later), then hull
-//! and triangle tests, nearer child first, skipping anything farther than the best hit.
+//! The ordered stack traversal of the binary hierarchy: an optional first phase that
+//! pushes down to the deepest node holding the ray origin (siblings saved for later),
+//! then hull and triangle tests, nearer child first, skipping anything farther than the
+//! best hit.
 
 use crate::bvh::{Bvh, Hulls, Node};
 use crate::geom::{intersect_triangle, Aabb, Hit, Hull, PreparedRay, Ray};
@@ -9,12 +10,13 @@ use glam::Vec3;
 /// Choices for a traversal.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TraceOptions {
-    /// Start with the report's phase that descends to the node holding the ray origin.
+    /// Start with the push-to-origin phase, which descends to the deepest node holding the
+    /// ray origin.
     pub push_to_origin: bool,
-    /// The node whose subtree is traced (0, the root, traces everything): the report's
-    /// head-node slider, for inspecting how one subtree's hulls fit. Where the build split
-    /// triangles ([`crate::Bvh::pieces`]), a subtree may hold pieces of a triangle: hits
-    /// of it outside the subtree's hulls may then be missed.
+    /// The node whose subtree is traced (0, the root, traces everything): how the
+    /// renderer and the viewer's head-node slider show how one subtree's hulls fit. Where
+    /// the build split triangles ([`crate::Bvh::pieces`]), a subtree may hold pieces of a
+    /// triangle: hits of it outside the subtree's hulls may then be missed.
     pub root: u32,
 }
 
@@ -30,7 +32,7 @@ pub struct Counters {
     /// Point-in-hull tests of the push-to-origin phase.
     pub origin_tests: u64,
     /// Ray–hull tests made after the closest hit had been found (the cost of climbing
-    /// out of the tree; the report tints them red). Closest-hit queries only.
+    /// out of the tree; the cost mode tints them red). Closest-hit queries only.
     pub node_tests_after_hit: u64,
     /// Ray–triangle tests made after the closest hit had been found.
     pub tri_tests_after_hit: u64,
@@ -62,9 +64,10 @@ impl Counters {
 /// by the push-to-origin phase have not been tested yet: their flag bit is set.
 const UNTESTED: u32 = 1 << 31;
 
-/// A traversal stack: 64 entries inline (enough for any hierarchy of depth ≤ 64), spilling
-/// to the heap for deeper trees, so no depth can overflow it. The inline entries start
-/// uninitialised: zeroing 512 bytes per ray showed up in profiles.
+/// A traversal stack: 64 entries inline (enough for any hierarchy of depth ≤ 64),
+/// spilling to the heap for deeper trees, so no depth can overflow it. The inline entries
+/// start uninitialised, because zeroing 512 bytes per ray is a measurable share of a
+/// ray's cost.
 pub(crate) struct Stack {
     inline: [std::mem::MaybeUninit<(u32, f32)>; 64],
     len: usize,

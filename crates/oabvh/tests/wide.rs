@@ -36,10 +36,12 @@ fn every_collapse_setting_is_exact() {
             for (max_leaf, tri_cost) in [(1, 1.0), (4, 0.5), (4, 2.0), (MAX_LEAF, 0.25)] {
                 // Rotation cost 0 keeps every chosen frame, so the rotated traversal is
                 // what the OBB hierarchies test here (the default's choice: below).
-                let opts = WideOptions {
-                    max_leaf,
-                    tri_cost,
-                    rotation_cost: 0.0,
+                let opts = {
+                    let mut o = WideOptions::default();
+                    o.max_leaf = max_leaf;
+                    o.tri_cost = tri_cost;
+                    o.rotation_cost = 0.0;
+                    o
                 };
                 let w = WideBvh::new(&bvh, &opts).unwrap();
                 w.validate().unwrap();
@@ -78,14 +80,12 @@ fn bigger_leaves_mean_fewer_node_tests() {
     let bvh = build(&mesh, &BuildOptions::new(Builder::Sah, HullKind::Aabb)).unwrap();
     let rays = rays_for(&mesh);
     let count = |max_leaf| {
-        let w = WideBvh::new(
-            &bvh,
-            &WideOptions {
-                max_leaf,
-                tri_cost: 0.25,
-                ..Default::default()
-            },
-        )
+        let w = WideBvh::new(&bvh, &{
+            let mut o = WideOptions::default();
+            o.max_leaf = max_leaf;
+            o.tri_cost = 0.25;
+            o
+        })
         .unwrap();
         let mut c = Counters::default();
         rays.iter().for_each(|r| {
@@ -222,14 +222,12 @@ fn refusals() {
     let mesh = repo_mesh("teapot.obj");
     let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Aabb)).unwrap();
     for max_leaf in [0, MAX_LEAF + 1] {
-        let e = WideBvh::new(
-            &bvh,
-            &WideOptions {
-                max_leaf,
-                tri_cost: 1.0,
-                ..Default::default()
-            },
-        )
+        let e = WideBvh::new(&bvh, &{
+            let mut o = WideOptions::default();
+            o.max_leaf = max_leaf;
+            o.tri_cost = 1.0;
+            o
+        })
         .unwrap_err()
         .to_string();
         assert!(e.contains("at most"), "{e}");
@@ -240,10 +238,11 @@ fn refusals() {
         (1.0, -1.0, "rotation cost"),
         (1.0, f32::INFINITY, "rotation cost"),
     ] {
-        let opts = WideOptions {
-            tri_cost,
-            rotation_cost,
-            ..Default::default()
+        let opts = {
+            let mut o = WideOptions::default();
+            o.tri_cost = tri_cost;
+            o.rotation_cost = rotation_cost;
+            o
         };
         let e = WideBvh::new(&bvh, &opts).unwrap_err().to_string();
         assert!(e.contains(what), "{e}");
@@ -291,9 +290,10 @@ fn avx_and_baseline_traversals_agree() {
     for hull in [HullKind::Obb, HullKind::Aabb] {
         let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
         // Every chosen frame kept (rotation cost 0), so the rotated paths are compared.
-        let opts = WideOptions {
-            rotation_cost: 0.0,
-            ..Default::default()
+        let opts = {
+            let mut o = WideOptions::default();
+            o.rotation_cost = 0.0;
+            o
         };
         let w = WideBvh::new(&bvh, &opts).unwrap();
         assert_eq!(w.rotated(), hull == HullKind::Obb);
@@ -338,9 +338,10 @@ fn a_ray_missing_the_root_ends_there() {
     assert!(truth[1].is_some(), "the second ray should hit the teapot");
     for rotation_cost in [0.0, 1e6] {
         let bvh = build(&mesh, &BuildOptions::new(Builder::Ploc, HullKind::Obb)).unwrap();
-        let opts = WideOptions {
-            rotation_cost,
-            ..Default::default()
+        let opts = {
+            let mut o = WideOptions::default();
+            o.rotation_cost = rotation_cost;
+            o
         };
         let w = WideBvh::new(&bvh, &opts).unwrap();
         assert_eq!(w.rotated(), rotation_cost == 0.0);
@@ -414,9 +415,10 @@ fn check_far_rays(mesh: &Mesh) {
         (HullKind::Aabb, 0.2),
     ] {
         let bvh = build(mesh, &BuildOptions::new(Builder::Ploc, hull)).unwrap();
-        let opts = WideOptions {
-            rotation_cost,
-            ..Default::default()
+        let opts = {
+            let mut o = WideOptions::default();
+            o.rotation_cost = rotation_cost;
+            o
         };
         let w = WideBvh::new(&bvh, &opts).unwrap();
         for (i, (r, t)) in rays.iter().zip(&truth).enumerate() {
@@ -560,9 +562,10 @@ fn oriented_frames_only_where_they_pay() {
         let truth = brute_hits(mesh, &rays);
         let mut tests = Vec::new();
         for (rotation_cost, rotated) in [0.0, 0.2, 1e6].into_iter().zip(expect) {
-            let opts = WideOptions {
-                rotation_cost,
-                ..Default::default()
+            let opts = {
+                let mut o = WideOptions::default();
+                o.rotation_cost = rotation_cost;
+                o
             };
             let w = WideBvh::new(&bvh, &opts).unwrap();
             w.validate().unwrap();

@@ -4,9 +4,8 @@
 
 use glam::Vec3A;
 
-/// Bins per axis at large nodes (fewer at small ones, see [`best`]): split over single
-/// triangles, sponza's diffuse rays needed 75.5, 71.3, 63.4 and 62.7 node tests per ray
-/// with 8, 16, 32 and 64 bins.
+/// Bins per axis at large nodes (fewer at small ones, see [`best`]): 64, because the
+/// node tests per ray kept falling from 8 bins up to 64, measured (docs/levers.md).
 const BINS: usize = 64;
 
 /// What is binned: a box, and how many triangles it stands for.
@@ -24,18 +23,19 @@ pub(crate) struct Bounds {
 }
 
 impl Bounds {
+    /// The empty box: its infinities give way to whatever it grows by.
     pub const EMPTY: Bounds = Bounds {
         lo: Vec3A::INFINITY,
         hi: Vec3A::NEG_INFINITY,
     };
 
+    /// Grows the box to hold the box `lo`–`hi`.
     #[inline(always)]
     pub fn grow(&mut self, lo: Vec3A, hi: Vec3A) {
         self.lo = self.lo.min(lo);
         self.hi = self.hi.max(hi);
     }
 
-    /// Half the surface area (0 when empty), the unit of [`Choice::cost`].
     /// The box of both.
     #[inline(always)]
     pub fn union(&self, o: &Bounds) -> Bounds {
@@ -45,6 +45,7 @@ impl Bounds {
         }
     }
 
+    /// Half the surface area (0 when empty), the unit of [`Choice::cost`].
     #[inline(always)]
     pub fn half_area(&self) -> f32 {
         let e = (self.hi - self.lo).max(Vec3A::ZERO);

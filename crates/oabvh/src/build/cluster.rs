@@ -4,9 +4,10 @@
 //!
 //! The builders differ only in where a cluster looks for its partner: among its
 //! neighbours in the current order (PLOC, which starts in Morton order) or among all
-//! clusters (reference). Ties go to the lower position, which makes every round's
-//! cheapest pair mutual, so each round merges at least one pair, and makes the result
-//! independent of the thread count.
+//! clusters (reference). Equal costs are told apart by a symmetric hash of the pair
+//! ([`tie_broken`]), then by the lower position, which makes every round's cheapest pair
+//! mutual, so each round merges at least one pair, and makes the result independent of
+//! the thread count.
 
 use super::fit::{Child, Fitter};
 use super::top_split::{split_top, Item};
@@ -61,8 +62,8 @@ const PREFETCH_ROWS: usize = 8;
 /// A cluster at a position of the current order: its node id, and for a merged cluster
 /// (id ≥ n) the slot of its shape among the merged shapes. A leaf (id < n, its
 /// triangle's number) keeps no shape: it is computed from the triangle whenever it is
-/// needed, since at 384 bytes each (oriented boxes) the leaves' shapes were a third of
-/// dragon's peak memory.
+/// needed, since at 384 bytes each (oriented boxes) the leaves' shapes would be about a
+/// third of a large build's peak memory.
 #[derive(Clone, Copy, Debug, Default)]
 struct Cl {
     id: u32,
@@ -127,9 +128,7 @@ impl<F: Fitter> Store<'_, F> {
 
     /// Prefetches cluster `c`'s shape if it is a merged one, else its triangle: clusters
     /// come in Morton order, triangles in the file's, so a leaf's triangle is a random
-    /// read of the mesh. With it, dragon's default build took 0.82–0.85× the time (0.97×
-    /// in the same comparison of the old code with itself; sponza 0.91×), alternated in
-    /// one process.
+    /// read of the mesh, which the prefetch hides (it shortens large builds).
     #[inline(always)]
     fn prefetch(&self, c: Cl) {
         if c.id as usize >= self.tris.len() {
@@ -433,9 +432,8 @@ pub(crate) fn cluster<F: Fitter>(
 ///
 /// Only merged clusters keep a shape (in `merged`): a merge takes the slot of a merged
 /// partner, and only a merge of two leaves takes a new one (of those, at most n/2), so
-/// the build writes a fraction of the n shapes a slot per leaf would (dragon's oriented
-/// build: 334 MB of them; its peak memory went from ~595 to ~400 MB, the same trees,
-/// 0.83–0.94× the time of a first build in a process and about the same for later ones).
+/// the build writes a fraction of the n shapes a slot per leaf would, and builds the same
+/// trees with a smaller peak memory.
 pub(crate) fn cluster_in_slots<F: Fitter>(
     f: &F,
     tris: &[[Vec3; 3]],

@@ -196,10 +196,9 @@ impl ObbFitter {
     /// The fitter for `tris`: the fixed rotations, of which the last (the one the
     /// farthest-point choice found last, the least needed) gives way to the mesh's own
     /// frame ([`mesh_frame`]) where it has one — a building turned away from the axes —
-    /// and the top split then divides clusters by their boxes in that frame. Without
-    /// both, a turned sponza or sibenik needed 1.5–1.6× the diffuse tests per ray of the
-    /// unturned one (the same rays, turned with it); with them 1.01–1.07×
-    /// (`examples/turned_mesh.rs`).
+    /// and the top split then divides clusters by their boxes in that frame. Together
+    /// they let a turned building need about the tests per ray of the unturned one
+    /// (docs/performance.md, "Turned architecture").
     pub fn for_mesh(tris: &[[Vec3; 3]], keep_aabb_ratio: f32) -> Self {
         let mut frames = *fixed_frames();
         let found = mesh_frame(tris);
@@ -257,9 +256,9 @@ fn box_half_area(lo: Vec3, hi: Vec3) -> f32 {
 }
 
 /// The triangle's own frame: x along its longest edge, z along its normal. (A right
-/// triangle's frame along its legs bounds it in a rectangle of the same least area, and
-/// as leaves' frames those made the binary hierarchies of the corrugated roof need 12 %
-/// more diffuse tests per ray; they are offered to its parent instead, where the two
+/// triangle's frame along its legs bounds it in a rectangle of the same least area, but
+/// as leaves' frames those make hierarchies of long thin strips, such as the corrugated
+/// roof's, need more tests per ray; they are offered to its parent instead, where the two
 /// halves of a rectangle then get the rectangle: [`ObbFitter::parent_hull`].)
 fn triangle_frame(t: &[Vec3; 3]) -> Option<Frame> {
     let e = [t[1] - t[0], t[2] - t[1], t[0] - t[2]];
@@ -438,8 +437,8 @@ mod tests {
 
     /// The two halves of a rectangle turned away from every fixed rotation take the
     /// rectangle's frame, so their parent's box is the rectangle itself (in the frame of
-    /// their shared diagonal it had twice the area), and a right triangle's own box is
-    /// still the least rectangle about it.
+    /// their shared diagonal it would have twice the area), and a right triangle's own
+    /// box is still the least rectangle about it.
     #[test]
     fn halves_of_a_turned_rectangle_share_its_frame() {
         let f = ObbFitter::new(0.9);

@@ -90,8 +90,8 @@ const SORT_CHUNK: usize = 1 << 16;
 /// Sorts keys `code << 22 | index` (42 code bits, distinct indices): a parallel
 /// bucketing by the code's top 11 bits, then each bucket (a few hundred keys, in cache)
 /// sorted on its own, in parallel. The keys are distinct, so the result is the full sort,
-/// whatever the thread count. On dragon's 871,414 keys the sort takes ~10 ms instead of
-/// the ~30 of a sequential radix sort of the code bits (four 11-bit passes).
+/// whatever the thread count, and several times faster than a sequential radix sort of
+/// the code bits (four 11-bit passes).
 fn bucket_sort_keys(keys: &mut Vec<u64>) {
     const BUCKETS: usize = 1 << TOP_BITS;
     let digit = |k: u64| (k >> (22 + 42 - TOP_BITS)) as usize & (BUCKETS - 1);

@@ -1,6 +1,7 @@
-//! The exact agglomerative builder of the design report (after Walter et al. 2008): every
-//! loose cluster picks, among all others, the partner whose merged hull has the least
-//! surface area; mutual pairs merge; repeat until one root is left. Quadratic per round.
+//! The exact agglomerative builder (after Walter et al. 2008), the quality reference for
+//! PLOC's greedy clustering: every loose cluster picks, among all others, the partner
+//! whose merged hull has the least surface area; mutual pairs merge; repeat until one
+//! root is left. Quadratic per round.
 
 use super::cluster::{cluster, Search};
 use super::fit::Fitter;

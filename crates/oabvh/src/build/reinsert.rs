@@ -138,7 +138,7 @@ const BATCH: usize = 1024;
 const MIN_BATCH_GAIN: f64 = 1e-4;
 /// Moves that saved less than this fraction of the cost in all are dropped, and the tree
 /// kept as it was: renumbering it and fitting its hulls again would cost more build time
-/// than they save (on dragon and the bunny they would save 0.3–0.5 %).
+/// than they save (0.02: where moves save less, they save under 1 %, measured).
 const MIN_TOTAL_GAIN: f64 = 0.02;
 
 /// What reinsertion reads of a tree's leaves (numbered `0..len`).
@@ -259,9 +259,8 @@ pub(crate) fn optimize<F: Fitter, L: Leaves<F>>(
         }
         cost -= saved;
         if done == 0 {
-            // The first batch saves the most (sponza 15 %, curtains 3 %, sibenik 5 %;
-            // the bunny 0.1 %, dragon 0.2 %): too little, and the rest cannot reach
-            // [`MIN_TOTAL_GAIN`].
+            // The first batch saves the most: where it saves less than half of
+            // `MIN_TOTAL_GAIN`, the rest cannot make up the difference.
             if saved < 0.5 * MIN_TOTAL_GAIN * start {
                 return tree.root;
             }

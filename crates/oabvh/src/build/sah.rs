@@ -2,12 +2,13 @@
 //! each axis and the split with the least SAH cost of axis aligned boxes is taken, down to
 //! one triangle per leaf ([`top_down`] fits the hulls).
 
+use super::binned::{self, Binned};
 use super::fit::Fitter;
 use super::top_down::{self, Splitter};
 use super::BuildOptions;
 use crate::bvh::{Bvh, Hulls};
 use crate::geom::Aabb;
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 const BINS: usize = 32;
 /// Past this depth splits are object medians, which bounds the depth by 48 + log2 n.
@@ -19,118 +20,32 @@ const MAX_SAH_DEPTH: usize = 48;
 #[derive(Clone, Copy)]
 struct Ref {
     bounds: Aabb,
-    centroid: Vec3,
     prim: u32,
 }
 
 struct Ctx;
 
-/// Finds the best binned split of `prims`; returns the number of triangles that go left
-/// after partitioning `prims` in place, or None to split at the median of `prims`.
-///
-/// One pass over the triangles bins all three axes, and only occupied bins are visited:
-/// near the leaves a node has a few triangles in a few of the 32 bins, and sweeping all of
-/// them on every axis was most of the build (72 % of dragon's). The choice is the one the
-/// dense sweep over every bin makes (the tests keep that sweep and compare): a boundary's
-/// cost depends only on which occupied bins lie on each side, the dense sweep keeps the
-/// first boundary of equal cost, and that is the one after each occupied bin.
-fn split<T>(
-    prims: &mut [T],
-    centroid: impl Fn(&T) -> Vec3,
-    bbox: impl Fn(&T) -> Aabb,
-) -> Option<usize> {
-    use std::mem::MaybeUninit;
-    let mut cb = Aabb::EMPTY;
-    for p in prims.iter() {
-        cb.grow(centroid(p));
+impl Binned for Ref {
+    #[inline(always)]
+    fn lo(&self) -> Vec3A {
+        self.bounds.min.into()
     }
-    let ext = cb.extent();
-    let scale = Vec3::from_array(std::array::from_fn(|a| {
-        if ext[a] > 0.0 {
-            BINS as f32 / ext[a]
-        } else {
-            0.0
-        }
-    }));
-    let bin_of =
-        |c: Vec3, axis: usize| (((c[axis] - cb.min[axis]) * scale[axis]) as usize).min(BINS - 1);
-    // Bin boxes are written when first occupied (`occupied` says which), so that a small
-    // node does not clear 96 of them.
-    let mut bounds = [[MaybeUninit::<Aabb>::uninit(); BINS]; 3];
-    let mut counts = [[0u32; BINS]; 3];
-    let mut occupied = [0u32; 3];
-    // The axes along which the centroids spread (fixed arrays here: allocations per
-    // node cost more than the small nodes' binning).
-    let mut axes = [0usize; 3];
-    let mut n_axes = 0;
-    for a in 0..3 {
-        if ext[a] > 0.0 {
-            axes[n_axes] = a;
-            n_axes += 1;
-        }
+    #[inline(always)]
+    fn hi(&self) -> Vec3A {
+        self.bounds.max.into()
     }
-    let axes = &axes[..n_axes];
-    for p in prims.iter() {
-        let c = centroid(p);
-        let bx = bbox(p);
-        for &axis in axes {
-            let b = bin_of(c, axis);
-            let slot = &mut bounds[axis][b];
-            if occupied[axis] & (1 << b) == 0 {
-                occupied[axis] |= 1 << b;
-                slot.write(bx);
-            } else {
-                // SAFETY: an occupied bin's box was written when it was first occupied.
-                let cur = unsafe { slot.assume_init_ref() };
-                *slot = MaybeUninit::new(cur.union(&bx));
-            }
-            counts[axis][b] += 1;
-        }
+    #[inline(always)]
+    fn count(&self) -> u32 {
+        1
     }
-    const _: () = assert!(BINS <= 32);
-    let mut best: Option<(f32, usize, usize)> = None; // cost, axis, bin boundary
-    for &axis in axes {
-        let mut bins = [0usize; BINS];
-        let mut n_bins = 0;
-        let mut rest = occupied[axis];
-        while rest != 0 {
-            bins[n_bins] = rest.trailing_zeros() as usize;
-            rest &= rest - 1;
-            n_bins += 1;
-        }
-        let bins = &bins[..n_bins];
-        // SAFETY: these bins are occupied, so their boxes were written.
-        let bin = |b: usize| unsafe { bounds[axis][b].assume_init_ref() };
-        // Right sides: the union of the occupied bins from the k-th on, for k ≥ 1.
-        let mut right = [(0f32, 0u32); BINS];
-        let mut acc = Aabb::EMPTY;
-        let mut cnt = 0;
-        for k in (1..bins.len()).rev() {
-            acc = acc.union(bin(bins[k]));
-            cnt += counts[axis][bins[k]];
-            right[k] = (acc.surface_area(), cnt);
-        }
-        let mut left = Aabb::EMPTY;
-        let mut lc = 0;
-        for k in 1..bins.len() {
-            left = left.union(bin(bins[k - 1]));
-            lc += counts[axis][bins[k - 1]];
-            let (right_area, rc) = right[k];
-            let cost = lc as f32 * left.surface_area() + rc as f32 * right_area;
-            if best.is_none_or(|(c, _, _)| cost < c) {
-                best = Some((cost, axis, bins[k - 1] + 1));
-            }
-        }
-    }
-    let (_, axis, boundary) = best?;
-    let mut i = 0;
-    for j in 0..prims.len() {
-        if bin_of(centroid(&prims[j]), axis) < boundary {
-            prims.swap(i, j);
-            i += 1;
-        }
-    }
-    Some(i)
+}
+
+/// Partitions `prims` by the binned split of least SAH cost ([`binned`], over the
+/// triangles' boxes, binned by their centres) and returns how many go first, or `None`
+/// where every centroid falls in one bin.
+fn split(prims: &mut [Ref]) -> Option<usize> {
+    let best = binned::best_in::<BINS, _>(prims)?;
+    Some(binned::partition(prims, &best))
 }
 
 impl Splitter for Ctx {
@@ -140,7 +55,7 @@ impl Splitter for Ctx {
     }
     fn split(&self, prims: &mut [Ref], depth: usize) -> usize {
         let mid = if depth < MAX_SAH_DEPTH {
-            split(prims, |r| r.centroid, |r| r.bounds)
+            split(prims)
         } else {
             None
         };
@@ -165,13 +80,9 @@ pub(crate) fn build<F: Fitter>(
     let refs: Vec<Ref> = tris
         .par_iter()
         .enumerate()
-        .map(|(i, t)| {
-            let bounds = Aabb::from_points(t);
-            Ref {
-                bounds,
-                centroid: bounds.center(),
-                prim: i as u32,
-            }
+        .map(|(i, t)| Ref {
+            bounds: Aabb::from_points(t),
+            prim: i as u32,
         })
         .collect();
     top_down::build(f, &Ctx, tris, refs, opts, wrap)
@@ -189,8 +100,8 @@ mod tests {
         centroids: &'a [Vec3],
     }
 
-    /// The split as it was first written, sweeping every bin of every axis in a pass of
-    /// its own: the reference [`split`] must agree with.
+    /// A plain SAH sweep over every bin of every axis, each in a pass of its own: the
+    /// reference [`split`] must agree with.
     fn split_dense(ctx: &Arrays, prims: &mut [u32]) -> Option<usize> {
         let mut cb = Aabb::EMPTY;
         for &p in prims.iter() {
@@ -253,8 +164,8 @@ mod tests {
         Some(i)
     }
 
-    /// The sparse one-pass split chooses as the dense sweep does, partition for
-    /// partition, on random subsets of several meshes (sizes 2 to 5,000, many of them
+    /// The shared binned split chooses as the plain sweep does, partition for partition,
+    /// on random subsets of several meshes (sizes 2 to 5,000, many of them
     /// small, where occupied bins are few), including coincident centroids.
     #[test]
     fn sparse_split_equals_the_dense_sweep() {
@@ -266,12 +177,12 @@ mod tests {
             corrugated_roof(RoofParams::default()),
         ] {
             let tris: Vec<[Vec3; 3]> = (0..mesh.len()).map(|i| mesh.triangle(i)).collect();
-            let boxes: Vec<Aabb> = tris.iter().map(Aabb::from_points).collect();
-            let mut centroids: Vec<Vec3> = boxes.iter().map(|b| b.center()).collect();
-            // Some triangles share a centroid with another.
-            for i in (0..centroids.len()).step_by(17).skip(1) {
-                centroids[i] = centroids[i - 1];
+            let mut boxes: Vec<Aabb> = tris.iter().map(Aabb::from_points).collect();
+            // Some triangles share a box, so a centroid, with another.
+            for i in (0..boxes.len()).step_by(17).skip(1) {
+                boxes[i] = boxes[i - 1];
             }
+            let centroids: Vec<Vec3> = boxes.iter().map(|b| b.center()).collect();
             let ctx = Arrays {
                 boxes: &boxes,
                 centroids: &centroids,
@@ -284,14 +195,17 @@ mod tests {
                     _ => 2 + rng.below(5000),
                 }
                 .min(tris.len());
-                let mut prims: Vec<u32> = (0..n).map(|_| rng.below(tris.len()) as u32).collect();
-                let mut dense = prims.clone();
-                let a = split(
-                    &mut prims,
-                    |&p| centroids[p as usize],
-                    |&p| boxes[p as usize],
-                );
+                let mut dense: Vec<u32> = (0..n).map(|_| rng.below(tris.len()) as u32).collect();
+                let mut refs: Vec<Ref> = dense
+                    .iter()
+                    .map(|&p| Ref {
+                        bounds: boxes[p as usize],
+                        prim: p,
+                    })
+                    .collect();
+                let a = split(&mut refs);
                 let b = split_dense(&ctx, &mut dense);
+                let prims: Vec<u32> = refs.iter().map(|r| r.prim).collect();
                 assert_eq!(a, b, "{} round {round}, {n} triangles", mesh.name);
                 assert_eq!(
                     prims, dense,

@@ -20,9 +20,9 @@ const BINS: usize = 32;
 /// Past this depth splits are medians of the references, which bounds the depth.
 const MAX_SAH_DEPTH: usize = 64;
 /// Spatial splits are tried where the best object split's two boxes overlap by more
-/// than this fraction of the root's surface area (Stich et al.'s α). Their 1e-5 built
-/// sponza 2.7× and dragon 2.0× slower than 1e-2, for the same tests per ray (±2.5 %;
-/// measured before reference unsplitting and the hull-area check).
+/// than this fraction of the root's surface area (Stich et al.'s α). 1e-2 rather than
+/// their 1e-5: builds about twice as fast for the same tests per ray, measured
+/// (docs/levers.md).
 const MIN_OVERLAP: f32 = 1e-2;
 
 /// A reference: a piece of mesh triangle `prim` (the whole triangle until it is cut) and
@@ -317,12 +317,11 @@ fn whole_cost<F: Fitter>(f: &F, refs: &[Ref], object: Option<&Choice>) -> f32 {
 
 /// Whether cutting into `sides` costs less, by the hulls' own areas, than the object split
 /// (or the median halves where there is none). The binned box SAH picks the plane, but
-/// oriented hulls already fit the long slanted triangles that boxes fit badly: on the
-/// corrugated roof, cutting wherever the bins said so cost 29 % more tests per diffuse
-/// ray with oriented boxes and 14 % more with axis aligned ones (whose sides, once
-/// references are kept whole, are not what the bins estimated); checked, it cuts nothing
-/// there, and sponza needs 2 % fewer tests. Both costs are taken on two threads where
-/// the node is large (the top of the tree, where the other thread would wait).
+/// oriented hulls already fit the long slanted triangles that boxes fit badly, and once
+/// references are kept whole a side is not what the bins estimated: cutting wherever
+/// the bins say so makes hierarchies that need more tests per ray (on the corrugated
+/// roof, with either hull). Both costs are taken on two threads where the node is large
+/// (the top of the tree, where the other thread would wait).
 fn cut_fits_better<F: Fitter>(
     f: &F,
     refs: &[Ref],

@@ -21,8 +21,8 @@ pub(crate) const PARALLEL_MIN: usize = 4096;
 /// `rayon::join(a, b)` for the halves of a node of more than [`PARALLEL_MIN`] items, of
 /// `sizes` items each, adding to the progress `(done, of, opts)` the halves small enough
 /// to be built on one thread. Counting per such subtree rather than per leaf: a counter
-/// shared by the threads and bumped at every leaf cost more than the rest of a leaf's
-/// work (its cache line moving between the cores).
+/// shared by the threads and bumped at every leaf would cost more than the rest of a
+/// leaf's work (its cache line moving between the cores).
 pub(crate) fn join_counted<RA: Send, RB: Send>(
     (done, of, opts): (&AtomicUsize, usize, &BuildOptions),
     sizes: [usize; 2],

@@ -2,14 +2,14 @@
 //!
 //! Clustering by the least merged surface area builds good small subtrees, but as clusters
 //! grow, the greedy pairing joins clusters that a split seeing all of them at once would
-//! keep apart: on the small bunny even the exact agglomerative clustering (the reference
-//! builder) needs 14–20 % more node tests per ray than a binned SAH split. So PLOC stops
-//! once its clusters average a few triangles ([`BuildOptions::ploc_top_split`]) and the
+//! keep apart: even the exact agglomerative clustering (the reference builder, Walter et
+//! al. 2008) needs more node tests per ray than a binned SAH split (Wald 2007). So PLOC
+//! stops once its clusters average a few triangles ([`TopSplitConfig::fraction`]) and the
 //! tree above them is split top-down, by the axis aligned boxes of the clusters and their
 //! triangle counts; the hulls of the new nodes are fitted to their whole sets as
 //! everywhere else.
 //!
-//! [`BuildOptions::ploc_top_split`]: super::BuildOptions::ploc_top_split
+//! [`TopSplitConfig::fraction`]: super::TopSplitConfig::fraction
 
 use super::binned::{self, Binned};
 use super::fit::{Child, Fitter};

@@ -215,19 +215,19 @@ pub(crate) fn finish<H: Hull>(
     }
 }
 
-/// Per-id entries (hulls, children) written from the tasks of [`BuildTree::refit`] and
-/// [`super::block_split::resplit`]: each id belongs to one subtree and each task to one
-/// subtree, so no two tasks write the same slot or read one another's.
+/// Per-id entries (hulls) written from the tasks of [`BuildTree::refit`]: each id belongs
+/// to one subtree and each task to one subtree, so no two tasks write the same slot or
+/// read one another's.
 pub(crate) struct SubtreeSlots<T>(pub(crate) *mut T);
 // SAFETY: the pointer is only used as described above, for `T: Send`.
 unsafe impl<T: Send> Sync for SubtreeSlots<T> {}
 
 impl<H: Hull + Send + Sync> BuildTree<H> {
-    /// The same topology (taken over, not copied) with every hull fitted by `f`: leaves to their triangles,
-    /// inner nodes to their whole sets (from the children's shapes, bottom-up), in
-    /// parallel over large subtrees; only the shapes of the nodes on each task's path
-    /// are held at once. The tree must be one the builders made (each id below one
-    /// parent, reached once from the root).
+    /// The same topology (taken over, not copied) with every hull fitted by `f`: leaves to
+    /// their triangles, inner nodes to their whole sets (from the children's shapes,
+    /// bottom-up), in parallel over large subtrees; only the shapes of the nodes on each
+    /// task's path are held at once. The tree must be one the builders made (each id below
+    /// one parent, reached once from the root).
     pub(crate) fn refit<F: super::fit::Fitter>(
         self,
         f: &F,

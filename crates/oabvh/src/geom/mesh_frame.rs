@@ -68,7 +68,7 @@ const SAME_COS: f32 = 0.9994; // 2°
 /// second) and it is not the identity's (to 1°): their canonical frames, bucketed by
 /// rounded axes, the heaviest bucket's neighbourhood averaged (area weighted) and made
 /// orthonormal again. Two parallel passes over the triangles, keeping nothing per
-/// triangle: 2.5 / 4.4 / 7 ms for sponza / sibenik / dragon on this project's 2-core VM.
+/// triangle, so it adds little to a build.
 pub(crate) fn mesh_frame(tris: &[[Vec3; 3]]) -> Option<Frame> {
     let key = |f: &Frame| {
         let q = |v: f32| (v / BUCKET).round() as i32;
@@ -118,7 +118,7 @@ pub(crate) fn mesh_frame(tris: &[[Vec3; 3]]) -> Option<Frame> {
             buckets.entry(k).or_insert((0.0, f)).0 += a;
         }
     }
-    // Too few right triangles (dragon, the bunny) to give a frame: no second pass.
+    // Too few right triangles (scanned or organic meshes) to give a frame: no second pass.
     if right_area < MIN_SHARE * total {
         return None;
     }
@@ -163,8 +163,8 @@ pub(crate) fn mesh_frame(tris: &[[Vec3; 3]]) -> Option<Frame> {
         return None;
     }
     // Planes facing one way alone (the corrugated roof's strips of one slant) are served
-    // by the triangles' own frames, and offering theirs cost the roof (64 → 73–84 diffuse
-    // tests per ray): a frame is a building's where its triangles face two of its axes.
+    // by the triangles' own frames, and offering theirs makes such meshes need more tests
+    // per ray: a frame is a building's where its triangles face two of its axes.
     facing.sort_by(f64::total_cmp);
     if facing[1] < MIN_FACING * weight {
         return None;

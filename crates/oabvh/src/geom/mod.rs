@@ -1,4 +1,4 @@
-//! Geometry: rays, hulls (axis aligned and oriented boxes), the watertight triangle test
+//! Geometry: rays, hulls (axis aligned and oriented boxes), the watertight triangle test,
 //! the fixed set of rotations that oriented boxes are fitted in and a mesh's own frame.
 
 mod aabb;

@@ -151,7 +151,7 @@ impl Obb {
     ///
     /// Conservative: transforming the ray into the frame rounds by a few ε of the distance
     /// between the origin and the box; the slabs are widened by the ray's padding
-    /// ([`PreparedRay::padded_for`]), which bounds that error inside the scene.
+    /// (`PreparedRay::padded_for`), which bounds that error inside the scene.
     #[inline]
     pub fn intersect(&self, r: &PreparedRay, tmax: f32) -> Option<f32> {
         let u = r.ray.origin - self.center;

@@ -7,7 +7,7 @@ use super::ray::PreparedRay;
 use glam::Vec3;
 
 /// Whether a triangle has zero area (exactly, from its f32 corners). Such triangles keep
-/// their numbers but are never hit (SPEC.md).
+/// their numbers but are never hit (docs/formats.md).
 pub fn is_degenerate(t: &[Vec3; 3]) -> bool {
     let d = |v: Vec3| v.as_dvec3();
     let n = (d(t[1]) - d(t[0])).cross(d(t[2]) - d(t[0]));
@@ -15,8 +15,8 @@ pub fn is_degenerate(t: &[Vec3; 3]) -> bool {
 }
 
 /// Distance to the intersection of `ray` and triangle `v` if `tmin < t < tmax`.
-/// Both faces count. A degenerate triangle stored as one point three times (see
-/// `PreparedTriangles`) gives zero edge functions and never hits.
+/// Both faces count. A degenerate triangle stored as one point three times (as
+/// `Bvh::triangles` holds it) gives zero edge functions and never hits.
 #[inline]
 pub fn intersect_triangle(ray: &PreparedRay, v: &[Vec3; 3], tmax: f32) -> Option<f32> {
     let [kx, ky, kz] = ray.k;

@@ -2,7 +2,8 @@
 //!
 //! Written by hand rather than with tobj: tobj groups faces by object and material, which
 //! can reorder triangles relative to the file, and its errors carry no line numbers. Here
-//! every triangle keeps its file order (SPEC.md) and every error names its line.
+//! every triangle keeps its file order (the numbering of docs/formats.md) and every
+//! error names its line.
 
 use super::Mesh;
 use crate::error::InputError;

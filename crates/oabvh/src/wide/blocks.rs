@@ -50,7 +50,7 @@ impl TriBlock {
 
     /// The lanes (bit i for lane i) whose triangle `ray` hits with `tmin < t < tmax`, and
     /// each lane's distance (meaningful only for those lanes): lane for lane what
-    /// [`intersect_triangle`] returns, bit for bit.
+    /// `intersect_triangle` returns, bit for bit.
     #[inline(always)]
     pub fn intersect(&self, r: &PreparedRay, tmax: f32) -> (u32, [f32; LANES]) {
         let b = self;
@@ -71,11 +71,11 @@ impl TriBlock {
         let v = ax.mul(cy).sub(ay.mul(cx));
         let w = bx.mul(ay).sub(by.mul(ax));
         let zero = F4::splat(0.0);
-        // The masks stay in vector registers and only the final two are moved out (eleven
-        // moves before): NaN lanes (empty) compare false everywhere, so they are never on
-        // an edge and never in range. Off the edges no edge function is ±0, so its sign
-        // bit is its sign: the signs are mixed — the scalar test's "some < 0 and some
-        // > 0" — where the sign bits' or is set and their and is not.
+        // The masks stay in vector registers and only the final two are moved out: NaN
+        // lanes (empty) compare false everywhere, so they are never on an edge and never
+        // in range. Off the edges no edge function is ±0, so its sign bit is its sign:
+        // the signs are mixed — the scalar test's "some < 0 and some > 0" — where the
+        // sign bits' or is set and their and is not.
         let on_edge = u.eq(zero).or(v.eq(zero)).or(w.eq(zero));
         let mixed = u.or(v).or(w).and_not(u.and(v).and(w));
         let det = u.add(v).add(w);

@@ -7,10 +7,9 @@
 //! eight slots), or more slots by splitting its two children's between them — computed
 //! bottom-up with the split that gives it, then read top-down (the optimal collapse of
 //! Ylitie, Karras and Laine, "Efficient Incoherent Ray Traversal on GPUs Through
-//! Compressed Wide BVHs", 2017, with leaves counted in blocks). The greedy collapse it
-//! replaced, which opened each wide node's largest inner descendants until it had eight,
-//! gave 4.4–4.5 children per node where this gives 5.5–6.5, and its hierarchies traced
-//! diffuse rays 2–13 % slower on the five shared meshes (`examples/collapse_sweep.rs`).
+//! Compressed Wide BVHs", 2017, with leaves counted in blocks). It fills more of a wide
+//! node's slots than a greedy collapse that opens each node's largest inner descendants
+//! until it has eight, and its hierarchies trace faster (docs/levers.md).
 
 use super::{
     leaf_ref, FrameColumns, TriBlock, WideBvh, WideNode, WideOptions, WideParts, GROUPS, LANES,
@@ -337,8 +336,8 @@ impl ChoicePass<'_> {
         if fits && as_leaf <= inner {
             // A leaf is never spread over several slots, though the SAH often says two
             // smaller leaves cost less: it counts a block by its box's area whatever its
-            // fill, and spread leaves measured slower (more, emptier blocks; see
-            // `WideOptions`).
+            // fill, and spread leaves make more, emptier blocks, which trace slower
+            // (see `WideOptions::tri_cost`).
             p.leaf[k] = true;
             return Ok([as_leaf; WIDTH]);
         }
@@ -597,10 +596,9 @@ fn scan(frame: &Frame, c: Vec3, tris: &[[Vec3; 3]]) -> (DVec3, DVec3) {
     ((lo - pad).as_dvec3(), (hi + pad).as_dvec3())
 }
 
-/// Nodes (in breadth-first order) that the frame rule's first estimate always costs. On
-/// dragon and conference the estimate (top 4096, every 16th below) was within 0.2 % of
-/// the exact ratio, and a tenth of the cost (the frame rule was ~100 of dragon's
-/// ~210 ms OBB collapse).
+/// Nodes (in breadth-first order) that the frame rule's first estimate always costs:
+/// with every [`SAMPLE`]-th node below, enough to come within 0.2 % of the exact ratio at
+/// a tenth of its cost, measured (docs/levers.md).
 const SAMPLE_TOP: usize = 4096;
 /// The estimate costs every this many of the nodes below them.
 const SAMPLE: usize = 16;

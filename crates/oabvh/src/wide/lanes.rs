@@ -2,9 +2,10 @@
 //! dispatch is needed), plain arrays elsewhere. Only what the 4-wide slab and triangle
 //! tests use.
 //!
-//! The slab test never feeds NaN to these operations (directions are kept away from zero
-//! and all bounds are finite), so the SSE min/max NaN rules never matter. The triangle
-//! test does (empty lanes hold NaN) and relies only on comparisons being false for NaN,
+//! The slab test's answers never depend on NaN in these operations (directions are kept
+//! away from zero, a used lane's bounds are finite, and the NaN lanes of unused children
+//! are masked off), so the SSE min/max NaN rules never matter. The triangle test does
+//! meet NaN (empty lanes hold it) and relies only on comparisons being false for NaN,
 //! which both forms share.
 
 #[cfg(target_arch = "x86_64")]

@@ -28,27 +28,24 @@ use crate::error::Error;
 use crate::geom::rotations::{Frame, IDENTITY};
 use glam::{DVec3, Vec3, Vec3A};
 
-/// How a binary hierarchy is collapsed into a wide one.
+/// The wide collapse: how a binary hierarchy is collapsed into a wide one.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct WideOptions {
-    /// Most triangles in one leaf (1 to 16). The default, 8 (two blocks), traced within
-    /// −1 to +4 % of 4 (one block) on sponza, sibenik and dragon, and 16 no differently.
+    /// Most triangles in one leaf (1 to [`MAX_LEAF`]).
     pub max_leaf: u32,
     /// Cost of testing one block of up to four triangles (one SIMD test, see
     /// [`TriBlock`]) relative to visiting one wide node (its eight child boxes) in the
-    /// SAH that shapes the collapse. A subtree chosen as one leaf stays one leaf, though
-    /// the SAH would often rather spread its two halves over two child slots as two
-    /// leaves: it prices a block by its box's area, not by how full it is, and spread
-    /// leaves traced 4–7 % slower on sponza, bunny and curtains, with 33–46 % more,
-    /// emptier blocks.
+    /// SAH that shapes the collapse. A subtree chosen as one leaf stays one leaf: the SAH
+    /// prices a block by its box's area, not by how full it is, so spreading a leaf's
+    /// halves over two slots would leave emptier blocks.
     pub tri_cost: f32,
     /// How much more a visit of a rotated node costs than one of an axis aligned node
-    /// (rotating the ray, 1/d per node): oriented frames are kept only if, summed over
-    /// the hierarchy, the axis aligned frame's estimated child box areas exceed theirs by
-    /// more than this fraction; otherwise every node is axis aligned and the traversal
-    /// skips the rotation. 0 keeps every chosen frame. The default, 0.2, is what a rotated
-    /// visit measured (identity frames on the shared meshes traced 1.04–1.18× faster where
-    /// they cost 5–16 % more area, and 2× slower on the corrugated roof, 4.5× the area).
+    /// (rotating the ray): oriented frames are kept only if, summed over the hierarchy,
+    /// the axis aligned frame's estimated child box areas exceed theirs by more than this
+    /// fraction; otherwise every node is axis aligned and the traversal skips the
+    /// rotation. 0 keeps every chosen frame; the default, 0.2, is what a rotated visit
+    /// costs the traversal.
     pub rotation_cost: f32,
 }
 
@@ -64,9 +61,9 @@ impl Default for WideOptions {
 
 /// Number of children of a wide node.
 pub const WIDTH: usize = 8;
-/// Groups of four lanes per node (one SSE register each). Eight children measured
-/// 1.25–1.35× faster than four on sponza and as fast as sixteen, with less memory
-/// (`examples/collapse_sweep.rs`).
+/// Groups of four lanes per node (one SSE register each). Eight children, as in Ylitie,
+/// Karras & Laine 2017: faster than four and as fast as sixteen with less memory,
+/// measured (docs/levers.md).
 pub(crate) const GROUPS: usize = WIDTH / 4;
 
 /// Flag of a child reference that names a leaf.
@@ -80,11 +77,11 @@ pub const MAX_LEAF: u32 = 16;
 
 /// One wide node: up to eight children whose boxes are given in the node's frame.
 ///
-/// A point p is in child i's box when `plane(a, i) ≤ R[a]·(p − c) ≤ plane(3 + a, i)`
-/// for each axis a (evaluated exactly), R being the node's rotation ([`WideBvh::rot`])
-/// and c [`WideBvh::origin`]. A child reference is a
-/// wide node index, or `LEAF | (count − 1) << 27 | first` for a leaf of `count` triangles
-/// in the blocks from `first` on (the last block's lanes beyond `count` are empty).
+/// A point p is in child i's box when `plane(a, i) ≤ R[a]·(p − c) ≤ plane(3 + a, i)` for
+/// each axis a (evaluated exactly), R being the node's rotation ([`WideBvh::rot`]) and c
+/// [`WideParts::origin`]. A child reference is a wide node index, or
+/// `LEAF | (count − 1) << 27 | first` for a leaf of `count` triangles in the blocks from
+/// `first` on (the last block's lanes beyond `count` are empty).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub struct WideNode {
@@ -155,12 +152,12 @@ pub(crate) fn leaf_ref(first: u32, count: u32) -> u32 {
     LEAF | (count - 1) << FIRST_BITS | first
 }
 
-/// The arrays a [`WideBvh`] is made of (SPEC.md's layout). A `WideBvh` is read through
-/// them (it dereferences to its parts) but never changed in place: the traversal indexes
-/// them unchecked, which is sound because every `WideBvh` has had its links checked (by
-/// [`WideBvh::new`], or by the full [`WideBvh::validate`] in [`WideBvh::from_parts`]).
-/// A hierarchy is changed by taking it apart ([`WideBvh::into_parts`]) and putting it
-/// together again.
+/// The arrays a [`WideBvh`] is made of (docs/design.md, "The wide tracing form"). A
+/// `WideBvh` is read through them (it dereferences to its parts) but never changed in
+/// place: the traversal indexes them unchecked, which is sound because every `WideBvh`
+/// has had its links checked (by [`WideBvh::new`], or by the full [`WideBvh::validate`]
+/// in [`WideBvh::from_parts`]). A hierarchy is changed by taking it apart
+/// ([`WideBvh::into_parts`]) and putting it together again.
 #[derive(Clone, Debug)]
 pub struct WideParts {
     /// Nodes, root first.

@@ -120,13 +120,12 @@ fn test_node<const ROTATE: bool, const AVX: bool>(
 /// ray is rotated as `c₀·x + c₁·y + c₂·z` with two of them, and each slab distance is
 /// one, `p·(1/d) − (o ± pad)·(1/d)` (the second term once per ray for axis aligned
 /// hierarchies, per node for rotated ones). That rounds differently from the baseline's
-/// `(p − (o ± pad))·(1/d)` — by 2ε|o ± pad| more in plane terms, well inside the padding —
-/// so the two may differ on which boxes a grazing ray enters, never on the hits. For axis
-/// aligned nodes the plane a ray enters by is known per ray from the direction's sign, so
-/// each axis takes two minimum/maximum operations instead of four (the same hits;
-/// 1.006–1.021× the speed, medians of 21 passes alternated in one process on dragon,
-/// sponza and sibenik: fewer instructions, barely faster). Only for rays whose
-/// `(|o|₁ + pad)/`[`TINY`] is finite (see [`FMA_REACH`]).
+/// `(p − (o ± pad))·(1/d)` — by 2ε|o ± pad| more in plane terms, well inside the padding
+/// — so the two may differ on which boxes a grazing ray enters, never on the hits. For
+/// axis aligned nodes the plane a ray enters by is known per ray from the direction's
+/// sign, so each axis takes two minimum/maximum operations instead of four (the same
+/// hits, fewer instructions). Only for rays whose `(|o|₁ + pad)/`[`TINY`] is finite (see
+/// [`FMA_REACH`]).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn test_node_avx<const ROTATE: bool>(
@@ -150,8 +149,8 @@ fn test_node_avx<const ROTATE: bool>(
             let d = _mm_fmadd_ps(c2, dz, _mm_fmadd_ps(c1, dy, _mm_mul_ps(c0, dx)));
             (Vec3A::from(o), Vec3A::from(d))
         };
-        // (o ± pad)·(1/d) by multiplications: divisions of their own, which would run
-        // beside 1/d, measured 3–4 % slower (the divider's throughput, not the chain).
+        // (o ± pad)·(1/d) by multiplications: divisions of their own would compete with
+        // 1/d for the divider's throughput.
         let d = safe_dir(d);
         let pad = Vec3A::splat(l.pad);
         let inv = Vec3A::ONE / d;
@@ -180,9 +179,8 @@ fn test_node_avx<const ROTATE: bool>(
             (near, far)
         } else {
             // Each axis's entry and exit plane rows, read at the ray's byte offsets into
-            // the node, written out per axis: as a loop over index rows, the compiler
-            // kept the row numbers and rescaled them at every visit, and once the loop
-            // body grew it stopped unrolling it.
+            // the node, written out per axis: a loop over row numbers would have them
+            // rescaled at every visit, and not be unrolled once its body grows.
             let base = n.planes.as_ptr().cast::<u8>();
             let slab = |a: usize| {
                 let [entry, exit] = l.row_bytes[a];
@@ -234,8 +232,7 @@ const FIXED: usize = 128;
 /// The fast stack: fixed size, no spill check on pop; its length lives in a register.
 /// Entries are `[child, distance bits]`, a layout [`WideStack::push8`]'s vector stores
 /// can rely on (a tuple's is unspecified). One uninitialised array written through a
-/// pointer: an array of `MaybeUninit` entries made the compiler clear all of it for every
-/// ray.
+/// pointer, because the compiler clears an array of `MaybeUninit` entries for every ray.
 struct FixedStack {
     e: MaybeUninit<[[u32; 2]; FIXED]>,
     len: usize,
@@ -420,9 +417,8 @@ fn order_avx(
 /// Asks the cache for the child that the first `pushed` of `entries` (the pairs
 /// [`order_avx`] gives) put on top of the stack, the second nearest, which is visited
 /// next after the nearest's subtree: its node (and frame, for rotated hierarchies) or its
-/// first leaf block. Dragon's rays (60 MB of nodes and blocks, beyond this machine's
-/// caches) ran 1.03–1.05× as fast, the other meshes' (about 4.5 MB) 0.99–1.01× (medians
-/// of 21 passes, with and without, alternated in one process; axis aligned and rotated).
+/// first leaf block. It pays where the nodes and blocks exceed the caches and costs
+/// nothing measurable where they fit (docs/levers.md).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn prefetch_pushed(
@@ -505,9 +501,8 @@ fn descend<S: WideStack, const ROTATE: bool, const AVX: bool>(
 }
 
 /// [`Local::row_bytes`] for a ray with 1/direction `inv`: from the signs' bit mask by
-/// integer arithmetic. Indexing `inv` per axis in a mapped array, as before, took 41
-/// more instructions per ray (callgrind, sponza's diffuse rays: 3.4 % of them; no change
-/// in time measurable).
+/// integer arithmetic, which takes fewer instructions per ray than indexing `inv` per
+/// axis in a mapped array.
 #[inline(always)]
 fn row_bytes(inv: Vec3A) -> [[usize; 2]; 3] {
     const ROW: usize = std::mem::size_of::<[[f32; 4]; GROUPS]>();
@@ -558,9 +553,8 @@ fn traverse<
         c_exit: Vec3A::select(inv.cmpgt(Vec3A::ZERO), c_hi, c_lo),
     };
     // The root is tested before the rest of the ray is prepared (the triangle test's
-    // constants, the stack, the best hit): of the standard rays of sponza, curtains,
-    // sibenik and the bunny, 56–63 % of the primary ones and up to 30 % of the diffuse
-    // ones hit none of its children and end here.
+    // constants, the stack, the best hit): many rays, most primary rays of a camera
+    // outside the mesh among them, hit none of its children and end here.
     let root_node = &w.nodes[0];
     if COUNT {
         c.node_tests += root_node.len as u64;
@@ -575,8 +569,8 @@ fn traverse<
     }
     let r = &PreparedRay::new(ray).with_pad(pad);
     let mut stack = S::new();
-    // The root's nearest child is not pushed: writing it into the empty stack made the
-    // compiler clear the whole array for every ray.
+    // The root's nearest child is not pushed: writing it into the empty stack would
+    // have the compiler clear the whole array for every ray.
     let mut root = Some((
         descend::<S, ROTATE, AVX>(w, root_node, mask, &near, &mut stack)?,
         ray.tmin,
@@ -593,8 +587,8 @@ fn traverse<
             // `WideBvh` has had its links checked (`WideBvh::check_links`): `cur`, a
             // node's child reference for a lane it uses or the root, is a node; frames
             // are one per node where rotated; a leaf's blocks are in range, with four
-            // triangle numbers each. Unchecked: the checks were 2.5–5 % of the instructions
-            // per ray (callgrind; primary and diffuse rays of sponza, curtains, the bunny).
+            // triangle numbers each. Unchecked because the bounds checks would be a
+            // noticeable share of the instructions per ray.
             let n = unsafe { w.nodes.get_unchecked(cur as usize) };
             if COUNT {
                 c.node_tests += n.len as u64;
@@ -690,14 +684,12 @@ fn avx_path() -> bool {
 
 /// The traversal compiled for AVX2, FMA, POPCNT and BMI (the node test on eight lanes at
 /// once; POPCNT counts the hit children in one instruction instead of six; BMI clears a
-/// mask's lowest bit in one and shifts by any register: 1.0–1.7 % fewer instructions per
-/// ray, callgrind, sponza, curtains and the bunny, primary and diffuse; every CPU with
-/// AVX2 has BMI1, BMI2 and LZCNT, and one reported without them takes the baseline). The
-/// ray is prepared within this function (by the inlined [`traverse`], after the root's
-/// test) rather than by the caller, so that its constants stay in this function's
-/// registers and stack instead of being built and copied through two calls (55–75
-/// fewer instructions per ray in callgrind). `None` for a ray too far from the scene
-/// for the fused test (see [`FMA_REACH`]), which the baseline then traces.
+/// mask's lowest bit in one and shifts by any register; every CPU with AVX2 has BMI1,
+/// BMI2 and LZCNT, and one reported without them takes the baseline). The ray is prepared
+/// within this function (by the inlined [`traverse`], after the root's test) rather than
+/// by the caller, so that its constants stay in this function's registers and stack
+/// instead of being built and copied through two calls. `None` for a ray too far from the
+/// scene for the fused test (see [`FMA_REACH`]), which the baseline then traces.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,popcnt,bmi1,bmi2,lzcnt")]
 fn traverse_avx<const ROTATE: bool, const ANY: bool, const COUNT: bool>(
@@ -720,7 +712,7 @@ fn traverse_avx<const ROTATE: bool, const ANY: bool, const COUNT: bool>(
 impl WideBvh {
     /// The AVX2 traversal where it runs, else [`WideBvh::baseline`]. Kept small, so that
     /// a ray on the AVX2 path does not pay the baseline's frame (the registers it saves,
-    /// its stack): 17 fewer instructions per ray (callgrind, sponza's diffuse rays).
+    /// its stack).
     #[inline(always)]
     fn dispatch<const ANY: bool, const COUNT: bool>(
         &self,
