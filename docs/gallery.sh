@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Makes the README's gallery: every image is one `oabvh render` command.
+# Makes the gallery in docs/design.md: every image is one `oabvh render` command.
 # Run from the repository root with the shared meshes beside it (or set MESHES).
 set -euo pipefail
 M="${MESHES:-../shared/meshes}"
