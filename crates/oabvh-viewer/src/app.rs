@@ -7,7 +7,7 @@ use crate::script::{self, Step};
 use crate::ui::{self, Figures, Settings};
 use crate::ViewerOptions;
 use oabvh::{Builder, HullKind, Mesh};
-use oabvh_gpu::{Gpu, GpuScene, Tracer};
+use oabvh_gpu::{FrameTotals, Gpu, GpuScene, Tracer};
 use oabvh_render::{Mode, RenderOptions, Scene, ShadeParams};
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
@@ -579,77 +579,128 @@ impl App {
         }
     }
 
+    /// One frame, as an outline: pending input and script steps, the camera, then (unless
+    /// the window is minimised) the traced frame and the panel on screen, and the panel's
+    /// requests, the error log and the end of a timed run.
     fn redraw(&mut self, el: &ActiveEventLoop) {
+        let (now, dt) = self.tick();
+        self.take_finished_job();
+        self.run_script(el);
+        self.advance_camera(now);
+        // The window's part is lent out while the frame is drawn, so that the phases take
+        // it beside the app's other fields; none of them reads `self.gfx`.
+        let Some(mut gfx) = self.gfx.take() else {
+            return;
+        };
+        let req = self.render(&mut gfx, dt);
+        self.gfx = Some(gfx);
+        let Some(req) = req else { return }; // minimised
+        self.count_frame(dt);
+        self.apply_requests(el, &req);
+        self.rebuild_if_changed();
+        self.log_new_error();
+        self.stop_after_frames(el);
+    }
+
+    /// The frame's clock: returns now and the seconds since the last frame began.
+    fn tick(&mut self) -> (Instant, f32) {
         let now = Instant::now();
         let dt = (now - self.last_frame).as_secs_f32();
         self.last_frame = now;
+        (now, dt)
+    }
+
+    /// Installs the job's result once it has finished; no job runs after that (unless
+    /// the result starts the fallback).
+    fn take_finished_job(&mut self) {
         if let Some(r) = self.job.as_ref().and_then(|j| j.poll()) {
             self.job = None;
             self.finish_job(r);
         }
-        self.run_script(el);
-        self.advance_camera(now);
-        let Some(gfx) = self.gfx.as_mut() else { return };
+    }
+
+    /// The GPU's part of a frame: traces the scene, lays out the panel, draws both into
+    /// the window (and a screenshot, when one is due) and presents. Returns the panel's
+    /// requests, or None, having drawn nothing, while the window is minimised.
+    fn render(&mut self, gfx: &mut Gfx, dt: f32) -> Option<ui::Requests> {
+        let size = self.frame_size(gfx)?;
+        let traced = self.trace(gfx, size.traced);
+        self.smooth_frame_ms(dt);
+        let panel = self.run_panel(gfx);
+        let frame = self.acquire_frame(gfx);
+        let shot = self.screenshot.take();
+        let readback = self.present(gfx, size, traced.as_ref(), &panel, frame, shot.is_some());
+        if let (Some(path), Some(readback)) = (shot, readback) {
+            self.save_screenshot(gfx, size.window, readback, &path);
+        }
+        Some(panel.req)
+    }
+
+    /// The window's size (recorded for the timing line, even when minimised) and the
+    /// traced size (the panel's resolution of it, at least 1×1); None while the window
+    /// is minimised.
+    fn frame_size(&mut self, gfx: &Gfx) -> Option<FrameSize> {
         let (ww, wh) = (gfx.config.width, gfx.config.height);
         self.window_size = (ww, wh);
         let size = gfx.window.inner_size();
         if size.width == 0 || size.height == 0 {
-            return; // minimised
+            return None;
         }
         let tw = ((ww as f32 * self.settings.resolution) as u32).max(1);
         let th = ((wh as f32 * self.settings.resolution) as u32).max(1);
-        // Trace, wait, read the totals (this frame's colour scale and figures).
-        let mut traced: Option<(RenderOptions, ShadeParams)> = None;
-        if let Some(a) = self.active.as_mut() {
-            let opts = render_options(&self.settings, &self.cam, a, tw, th);
-            let t = Instant::now();
-            let mut enc = gfx.gpu.device.create_command_encoder(&Default::default());
-            let r = a.tracer.encode_trace(&gfx.gpu, &a.gscene, &opts, &mut enc);
-            match r.and_then(|_| {
-                gfx.gpu.queue.submit([enc.finish()]);
-                a.tracer.read_totals(&gfx.gpu)
-            }) {
-                Ok(tot) => {
-                    let f = &mut self.figures;
-                    f.trace_ms = t.elapsed().as_secs_f64() * 1e3;
-                    f.rays = (tw * th) as u64;
-                    f.node_tests_per_ray = tot.node_tests as f64 / f.rays as f64;
-                    f.tri_tests_per_ray = tot.tri_tests as f64 / f.rays as f64;
-                    f.scale_max = tot.heat_max(opts.mode, opts.metric);
-                    f.traced = (tw, th);
-                    let params = ShadeParams {
-                        mode: opts.mode,
-                        metric: opts.metric,
-                        climb_out: opts.climb_out,
-                        single_depth: opts.depth.is_some(),
-                        scale_max: f.scale_max,
-                    };
-                    if tot.overflowed > 0 {
-                        self.error = Some(format!(
-                            "{} rays overflowed the GPU traversal stack",
-                            tot.overflowed
-                        ));
-                    }
-                    traced = Some((opts, params));
+        Some(FrameSize {
+            window: (ww, wh),
+            traced: (tw, th),
+        })
+    }
+
+    /// Trace the frame on the GPU: with a scene, traces it at `(tw, th)` and waits for
+    /// the totals, which give the trace's figures and this frame's colour scale. Returns
+    /// what the shade pass needs, or None without a scene or when the trace failed (the
+    /// error shown). With a scene, the scene's figures are its own, trace or not.
+    fn trace(&mut self, gfx: &Gfx, (tw, th): (u32, u32)) -> Option<Traced> {
+        let a = self.active.as_mut()?;
+        let opts = render_options(&self.settings, &self.cam, a, tw, th);
+        let t = Instant::now();
+        let mut enc = gfx.gpu.device.create_command_encoder(&Default::default());
+        let r = a.tracer.encode_trace(&gfx.gpu, &a.gscene, &opts, &mut enc);
+        let traced = match r.and_then(|_| {
+            gfx.gpu.queue.submit([enc.finish()]);
+            a.tracer.read_totals(&gfx.gpu)
+        }) {
+            Ok(tot) => {
+                let params = trace_figures(&mut self.figures, &tot, t.elapsed(), (tw, th), &opts);
+                if tot.overflowed > 0 {
+                    self.error = Some(format!(
+                        "{} rays overflowed the GPU traversal stack",
+                        tot.overflowed
+                    ));
                 }
-                Err(e) => self.error = Some(e.to_string()),
+                Some((opts, params))
             }
-            let f = &mut self.figures;
-            f.name = a.name.clone();
-            f.triangles = a.stats.triangles;
-            f.nodes = a.stats.nodes;
-            f.depth = a.stats.depth;
-            f.build_ms = a.build_ms;
-            f.sah_cost = a.stats.sah_cost;
-            f.root_depth = a.scene.depths[opts.trace.root as usize];
-        }
+            Err(e) => {
+                self.error = Some(e.to_string());
+                None
+            }
+        };
+        scene_figures(&mut self.figures, a, opts.trace.root);
+        traced
+    }
+
+    /// The panel's frame time: the first frame's, then a running average (nine tenths
+    /// the old, a tenth the new).
+    fn smooth_frame_ms(&mut self, dt: f32) {
         let ms = dt as f64 * 1e3;
         self.figures.frame_ms = if self.figures.frame_ms == 0.0 {
             ms
         } else {
             0.9 * self.figures.frame_ms + 0.1 * ms
         };
-        // The panel.
+    }
+
+    /// Draw the panel: runs egui on the window's input (laying out the panel only while
+    /// it is shown), hands egui's platform output to the window, and tessellates.
+    fn run_panel(&mut self, gfx: &mut Gfx) -> Panel {
         let raw = gfx.egui_state.take_egui_input(&gfx.window);
         let busy = self.job.as_ref().map(|j| (j.what.clone(), j.progress()));
         let mut req = ui::Requests::default();
@@ -667,10 +718,21 @@ impl App {
         });
         gfx.egui_state
             .handle_platform_output(&gfx.window, full.platform_output);
-        let ppp = full.pixels_per_point;
-        let jobs = gfx.egui_ctx.tessellate(full.shapes, ppp);
-        // Draw to the window.
-        let frame = match gfx.surface.get_current_texture() {
+        let pixels_per_point = full.pixels_per_point;
+        let jobs = gfx.egui_ctx.tessellate(full.shapes, pixels_per_point);
+        Panel {
+            jobs,
+            textures: full.textures_delta,
+            pixels_per_point,
+            req,
+        }
+    }
+
+    /// The window's texture to draw this frame into, or None: on a timeout or an occluded
+    /// window, after reconfiguring an outdated surface, or after replacing a lost one (a
+    /// failure to replace it shown as the error).
+    fn acquire_frame(&mut self, gfx: &mut Gfx) -> Option<wgpu::SurfaceTexture> {
+        match gfx.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t)
             | wgpu::CurrentSurfaceTexture::Suboptimal(t) => Some(t),
             wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => None,
@@ -688,102 +750,51 @@ impl App {
                 }
                 None
             }
-        };
-        for (id, deltas) in &full.textures_delta.set {
-            for delta in deltas {
-                gfx.egui_renderer
-                    .update_texture(&gfx.gpu.device, &gfx.gpu.queue, *id, delta);
-            }
         }
+    }
+
+    /// Present: uploads the panel's new textures; draws the shaded frame (when traced)
+    /// and the panel into the window's `frame` (when there is one) and, with `shot`, into
+    /// a texture of its own that is copied out; submits, presents `frame` and frees the
+    /// panel's old textures. Returns the screenshot's read-back, when `shot`.
+    fn present(
+        &self,
+        gfx: &mut Gfx,
+        size: FrameSize,
+        traced: Option<&Traced>,
+        panel: &Panel,
+        frame: Option<wgpu::SurfaceTexture>,
+        shot: bool,
+    ) -> Option<Readback> {
+        gfx.update_panel_textures(&panel.textures);
         let sd = egui_wgpu::ScreenDescriptor {
-            size_in_pixels: [ww, wh],
-            pixels_per_point: ppp,
+            size_in_pixels: [size.window.0, size.window.1],
+            pixels_per_point: panel.pixels_per_point,
         };
-        let shot = self.screenshot.take();
-        let mut targets: Vec<(wgpu::TextureView, Option<wgpu::Texture>)> = Vec::new();
-        if let Some(f) = &frame {
-            targets.push((f.texture.create_view(&Default::default()), None));
-        }
-        if shot.is_some() {
-            let tex = gfx.gpu.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("screenshot"),
-                size: wgpu::Extent3d {
-                    width: ww,
-                    height: wh,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: gfx.config.format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-                view_formats: &[],
-            });
-            targets.push((tex.create_view(&Default::default()), Some(tex)));
-        }
+        let targets = gfx.targets(frame.as_ref(), shot, size.window);
         let mut enc = gfx.gpu.device.create_command_encoder(&Default::default());
-        if let (Some(a), Some((opts, params))) = (&self.active, &traced) {
+        if let (Some(a), Some((opts, params))) = (&self.active, traced) {
             a.tracer
                 .encode_shade(&gfx.gpu, &a.gscene, opts, params, &mut enc);
         }
-        let extra =
-            gfx.egui_renderer
-                .update_buffers(&gfx.gpu.device, &gfx.gpu.queue, &mut enc, &jobs, &sd);
+        let extra = gfx.egui_renderer.update_buffers(
+            &gfx.gpu.device,
+            &gfx.gpu.queue,
+            &mut enc,
+            &panel.jobs,
+            &sd,
+        );
+        let pixels = match (&self.active, traced) {
+            (Some(a), Some(_)) => a.tracer.pixels(),
+            _ => None,
+        };
         for (view, _) in &targets {
-            let mut pass = enc
-                .begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("frame"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color {
-                                r: 0.01,
-                                g: 0.01,
-                                b: 0.012,
-                                a: 1.0,
-                            }),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                })
-                .forget_lifetime();
-            if let (Some(a), Some(_)) = (&self.active, &traced) {
-                if let Some(px) = a.tracer.pixels() {
-                    gfx.presenter
-                        .draw(&gfx.gpu, &mut pass, px, (tw, th), (ww, wh));
-                }
-            }
-            gfx.egui_renderer.render(&mut pass, &jobs, &sd);
+            gfx.encode_pass(&mut enc, view, pixels, size, &panel.jobs, &sd);
         }
-        let mut readback = None;
-        if let Some((_, Some(tex))) = targets.last() {
-            let bpr = (ww * 4).div_ceil(256) * 256;
-            let buf = gfx.gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("screenshot read-back"),
-                size: bpr as u64 * wh as u64,
-                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                mapped_at_creation: false,
-            });
-            enc.copy_texture_to_buffer(
-                tex.as_image_copy(),
-                wgpu::TexelCopyBufferInfo {
-                    buffer: &buf,
-                    layout: wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(bpr),
-                        rows_per_image: Some(wh),
-                    },
-                },
-                tex.size(),
-            );
-            readback = Some((buf, bpr));
-        }
+        let readback = match targets.last() {
+            Some((_, Some(tex))) => Some(gfx.encode_readback(&mut enc, tex, size.window)),
+            _ => None,
+        };
         gfx.gpu
             .queue
             .submit(extra.into_iter().chain([enc.finish()]));
@@ -791,22 +802,37 @@ impl App {
             gfx.window.pre_present_notify();
             gfx.gpu.queue.present(f);
         }
-        for id in &full.textures_delta.free {
+        for id in &panel.textures.free {
             gfx.egui_renderer.free_texture(id);
         }
-        if let (Some(path), Some((buf, bpr))) = (shot, readback) {
-            let bgra = matches!(
-                gfx.config.format,
-                wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
-            );
-            match save_readback(&gfx.gpu, &buf, bpr, ww, wh, bgra, &path) {
-                Ok(()) => {
-                    println!("screenshot {}", path.display());
-                    self.error = None;
-                }
-                Err(e) => self.error = Some(e),
+        readback
+    }
+
+    /// Screenshot: waits for the read-back and writes it to `path` as a PNG, saying so
+    /// and clearing the error, or showing why not.
+    fn save_screenshot(
+        &mut self,
+        gfx: &Gfx,
+        (ww, wh): (u32, u32),
+        (buf, bpr): Readback,
+        path: &Path,
+    ) {
+        let bgra = matches!(
+            gfx.config.format,
+            wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
+        );
+        match save_readback(&gfx.gpu, &buf, bpr, ww, wh, bgra, path) {
+            Ok(()) => {
+                println!("screenshot {}", path.display());
+                self.error = None;
             }
+            Err(e) => self.error = Some(e),
         }
+    }
+
+    /// Counts a frame drawn with a scene; from the third on, frames drawn while no job
+    /// runs are timed (their seconds and trace milliseconds summed).
+    fn count_frame(&mut self, dt: f32) {
         if self.active.is_some() {
             self.frames += 1;
             if self.frames > 2 && self.job.is_none() {
@@ -815,7 +841,12 @@ impl App {
                 self.timed.2 += self.figures.trace_ms;
             }
         }
-        // Panel requests take effect from the next frame.
+    }
+
+    /// The panel's requests, which take effect from the next frame: open the path,
+    /// frame the traced root (as the F key does), reset the camera, take a screenshot,
+    /// walk the traced root up or down the hierarchy.
+    fn apply_requests(&mut self, el: &ActiveEventLoop, req: &ui::Requests) {
         if req.open {
             let p = PathBuf::from(self.settings.path.trim());
             self.open(&p);
@@ -830,6 +861,12 @@ impl App {
         if req.screenshot {
             self.screenshot = Some(self.next_shot_path());
         }
+        self.walk_root(req);
+    }
+
+    /// Moves the traced root to its parent, or to its first or second child when it has
+    /// children (the child's request winning).
+    fn walk_root(&mut self, req: &ui::Requests) {
         if let Some(a) = &self.active {
             let root = self.settings.root as usize;
             let n = a.scene.bvh.nodes[root];
@@ -840,13 +877,21 @@ impl App {
                 self.settings.root = n.first + req.child1 as u32;
             }
         }
-        self.rebuild_if_changed();
+    }
+
+    /// Writes each new error to stderr, once.
+    fn log_new_error(&mut self) {
         if self.error != self.logged {
             if let Some(e) = &self.error {
                 eprintln!("oabvh view: {e}");
             }
             self.logged = self.error.clone();
         }
+    }
+
+    /// With `--frames n`: once n frames are drawn, no job runs and the script is done,
+    /// exits; with `--screenshot`, after one more frame, which writes it.
+    fn stop_after_frames(&mut self, el: &ActiveEventLoop) {
         if let Some(n) = self.opts.frames {
             if self.frames >= n && self.job.is_none() && self.script.is_empty() {
                 if let Some(p) = self.opts.screenshot.clone() {
@@ -860,6 +905,178 @@ impl App {
             }
         }
     }
+}
+
+/// The window's size and the size traced, in pixels.
+#[derive(Clone, Copy)]
+struct FrameSize {
+    window: (u32, u32),
+    traced: (u32, u32),
+}
+
+/// What a frame's trace hands the shade pass: its options and the shading parameters.
+type Traced = (RenderOptions, ShadeParams);
+
+/// A screenshot's read-back buffer and its bytes per row (padded to 256).
+type Readback = (wgpu::Buffer, u32);
+
+/// A frame's panel, tessellated for the GPU, and what its user asked for.
+struct Panel {
+    jobs: Vec<egui::ClippedPrimitive>,
+    textures: egui::TexturesDelta,
+    pixels_per_point: f32,
+    req: ui::Requests,
+}
+
+impl Gfx {
+    /// Uploads the panel's new and changed textures.
+    fn update_panel_textures(&mut self, textures: &egui::TexturesDelta) {
+        for (id, deltas) in &textures.set {
+            for delta in deltas {
+                self.egui_renderer
+                    .update_texture(&self.gpu.device, &self.gpu.queue, *id, delta);
+            }
+        }
+    }
+
+    /// The views a frame is drawn into: the window's `frame` (when there is one), then,
+    /// with `shot`, a texture of the window's size and format that can be copied out
+    /// (kept beside its view).
+    fn targets(
+        &self,
+        frame: Option<&wgpu::SurfaceTexture>,
+        shot: bool,
+        (ww, wh): (u32, u32),
+    ) -> Vec<(wgpu::TextureView, Option<wgpu::Texture>)> {
+        let mut targets = Vec::new();
+        if let Some(f) = frame {
+            targets.push((f.texture.create_view(&Default::default()), None));
+        }
+        if shot {
+            let tex = self.gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("screenshot"),
+                size: wgpu::Extent3d {
+                    width: ww,
+                    height: wh,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: self.config.format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            });
+            targets.push((tex.create_view(&Default::default()), Some(tex)));
+        }
+        targets
+    }
+
+    /// Encodes one pass into `view`: clears it, draws the shaded `pixels` (traced at
+    /// `size.traced`) over the window when there are any, then the panel.
+    fn encode_pass(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        view: &wgpu::TextureView,
+        pixels: Option<&wgpu::Buffer>,
+        size: FrameSize,
+        jobs: &[egui::ClippedPrimitive],
+        sd: &egui_wgpu::ScreenDescriptor,
+    ) {
+        let mut pass = enc
+            .begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("frame"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: 0.01,
+                            g: 0.01,
+                            b: 0.012,
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            })
+            .forget_lifetime();
+        if let Some(px) = pixels {
+            self.presenter
+                .draw(&self.gpu, &mut pass, px, size.traced, size.window);
+        }
+        self.egui_renderer.render(&mut pass, jobs, sd);
+    }
+
+    /// Copies the screenshot texture `tex` (the window's size) into a new buffer that can
+    /// be mapped, rows padded to 256 bytes; returns the buffer and its bytes per row.
+    fn encode_readback(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        tex: &wgpu::Texture,
+        (ww, wh): (u32, u32),
+    ) -> Readback {
+        let bpr = (ww * 4).div_ceil(256) * 256;
+        let buf = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("screenshot read-back"),
+            size: bpr as u64 * wh as u64,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        enc.copy_texture_to_buffer(
+            tex.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buf,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(bpr),
+                    rows_per_image: Some(wh),
+                },
+            },
+            tex.size(),
+        );
+        (buf, bpr)
+    }
+}
+
+/// A trace's figures from its `tot`als (it took `took` at `tw`×`th`), and the shade
+/// pass's parameters for `opts`, scaled to the totals' heat maximum.
+fn trace_figures(
+    f: &mut Figures,
+    tot: &FrameTotals,
+    took: Duration,
+    (tw, th): (u32, u32),
+    opts: &RenderOptions,
+) -> ShadeParams {
+    f.trace_ms = took.as_secs_f64() * 1e3;
+    f.rays = (tw * th) as u64;
+    f.node_tests_per_ray = tot.node_tests as f64 / f.rays as f64;
+    f.tri_tests_per_ray = tot.tri_tests as f64 / f.rays as f64;
+    f.scale_max = tot.heat_max(opts.mode, opts.metric);
+    f.traced = (tw, th);
+    ShadeParams {
+        mode: opts.mode,
+        metric: opts.metric,
+        climb_out: opts.climb_out,
+        single_depth: opts.depth.is_some(),
+        scale_max: f.scale_max,
+    }
+}
+
+/// The figures of the scene shown, the traced root's depth that of node `root`.
+fn scene_figures(f: &mut Figures, a: &Active, root: u32) {
+    f.name = a.name.clone();
+    f.triangles = a.stats.triangles;
+    f.nodes = a.stats.nodes;
+    f.depth = a.stats.depth;
+    f.build_ms = a.build_ms;
+    f.sah_cost = a.stats.sah_cost;
+    f.root_depth = a.scene.depths[root as usize];
 }
 
 /// What the panel's settings ask the tracer for, at `w`×`h`.

@@ -48,133 +48,179 @@ pub(crate) fn cluster<F: Fitter>(
     opts: &BuildOptions,
 ) -> BuildTree<F::Hull> {
     let n = tris.len();
-    let mut hulls = leaf_hulls(f, tris);
-    hulls.resize(2 * n - 1, F::Hull::default());
-    let mut children: Vec<[u32; 2]> = huge_vec_of(n - 1, [0; 2]);
-    let mut cols = BoxColumns::new(n);
-    let chunk_lens: Vec<usize> = (0..n.div_ceil(CHUNK))
-        .map(|c| CHUNK.min(n - c * CHUNK))
-        .collect();
-    split_columns(&mut cols, &chunk_lens)
-        .into_par_iter()
-        .enumerate()
-        .for_each(|(c, piece)| {
-            for k in 0..chunk_lens[c] {
-                // Triangles are read in Morton order, out of memory order.
-                if let Some(&t) = order.get(c * CHUNK + k + 16) {
-                    crate::memory::prefetch(&tris[t as usize]);
-                }
-                let (lo, hi) = f
-                    .corners(&f.leaf_shape(&tris[order[c * CHUNK + k] as usize]))
-                    .expect("box shapes have corners");
-                for a in 0..3 {
-                    piece[a][k] = lo[a];
-                    piece[3 + a][k] = hi[a];
-                }
-            }
-        });
-    let mut next = BoxColumns::new(n);
-    // Node id of the cluster at each position.
-    let mut ids = order;
-    let mut next_ids = huge_vec_of(n, 0u32);
-    let mut nn = huge_vec_of(n, 0u32);
-    let mut made = 0;
-    let mut m = n;
+    let mut tree = Grown::leaves(f, tris);
+    let mut live = Live::leaves(f, tris, order);
     let stop = opts.top_clusters(n);
-    while m > stop {
+    while live.m > stop {
+        live.find_partners(radius);
+        let plan = Plan::of(&live.nn[..live.m]);
+        live.merge(f, tris, &plan, &mut tree);
+        live.compact(plan.kept);
+        opts.report(progress(n, live.m));
+    }
+    let root = live.root(f, tris, &mut tree, opts);
+    BuildTree {
+        n,
+        children: tree.children,
+        hulls: tree.hulls,
+        root,
+        children_first: true,
+    }
+}
+
+/// The hierarchy as the rounds grow it.
+struct Grown<H> {
+    /// Every node's hull: the n leaves', then the merges' in the order they were made.
+    hulls: Vec<H>,
+    /// Every merge's children (node ids), room for all n − 1.
+    children: Vec<[u32; 2]>,
+    /// How many merges there are so far; merge `k` is node n + k.
+    made: usize,
+}
+
+impl<H: Default + Clone> Grown<H> {
+    /// The leaves' hulls, with room for every merge's hull and children, and no merges.
+    fn leaves<F: Fitter<Hull = H>>(f: &F, tris: &[[Vec3; 3]]) -> Self {
+        let n = tris.len();
+        let mut hulls = leaf_hulls(f, tris);
+        hulls.resize(2 * n - 1, H::default());
+        Self {
+            hulls,
+            children: huge_vec_of(n - 1, [0; 2]),
+            made: 0,
+        }
+    }
+}
+
+/// The clusters alive at the start of a round, in position order, with the room the
+/// round writes the next round's into.
+struct Live {
+    /// The clusters' boxes, position `i` the cluster at `i`.
+    cols: BoxColumns,
+    /// Node id of the cluster at each position.
+    ids: Vec<u32>,
+    /// The nearest neighbour's position of each cluster (this round's search).
+    nn: Vec<u32>,
+    /// How many clusters are alive.
+    m: usize,
+    /// The next round's boxes and ids, written by [`Live::merge`].
+    next: BoxColumns,
+    next_ids: Vec<u32>,
+}
+
+impl Live {
+    /// The n leaves as the live clusters, in the order `order`: position k holds the box
+    /// and the id of triangle `order[k]`.
+    fn leaves<F: Fitter>(f: &F, tris: &[[Vec3; 3]], order: Vec<u32>) -> Self {
+        let n = tris.len();
+        let cols = leaf_columns(f, tris, &order);
+        Self {
+            cols,
+            next: BoxColumns::new(n),
+            ids: order,
+            next_ids: huge_vec_of(n, 0u32),
+            nn: huge_vec_of(n, 0u32),
+            m: n,
+        }
+    }
+
+    /// Nearest neighbours in the window: `nn[i]` is the position of cluster i's least
+    /// cost partner within ± `radius` (clamped to 1 … m − 1), the lowest position among
+    /// equal (tie-hashed) costs; searched in parallel, one task per [`CHUNK`] clusters.
+    fn find_partners(&mut self, radius: usize) {
+        let (cols, m) = (&self.cols, self.m);
         let r = radius.clamp(1, m - 1);
-        nn[..m]
+        self.nn[..m]
             .par_chunks_mut(CHUNK)
             .enumerate()
             .for_each(|(c, out)| {
                 let start = c * CHUNK;
                 let rows = start.saturating_sub(r)..start + out.len();
-                box_search::nearest_in_window(&cols, rows, start, m, r, out);
+                box_search::nearest_in_window(cols, rows, start, m, r, out);
             });
-        let nn = &nn[..m];
-        let counts = chunk_counts(nn);
-        let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
-        let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
-        let kept: usize = kept_lens.iter().sum();
-        let merges: usize = pair_lens.iter().sum();
-        debug_assert!(merges > 0, "the cheapest pair is always mutual");
-        let first_new = (n + made) as u32;
-        let (old_hulls, new_hulls) = hulls.split_at_mut(n + made);
-        let old_hulls = &*old_hulls;
-        let mut pair_start = 0;
-        split_columns(&mut next, &kept_lens)
-            .into_par_iter()
-            .zip(split_lengths(&mut next_ids[..kept], &kept_lens))
-            .zip(split_lengths(
-                &mut children[made..made + merges],
-                &pair_lens,
-            ))
-            .zip(split_lengths(&mut new_hulls[..merges], &pair_lens))
-            .zip(
-                pair_lens
-                    .iter()
-                    .map(|&l| {
-                        pair_start += l;
-                        pair_start - l
-                    })
-                    .collect::<Vec<_>>(),
-            )
-            .enumerate()
-            .for_each(
-                |(c, ((((out_cols, out_ids), out_children), out_hulls), first_pair))| {
-                    let (mut k, mut p) = (0, 0);
-                    for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
-                        let (lo, hi, id) = match fate(nn, i) {
-                            Fate::Stays => {
-                                let (lo, hi) = cols.get(i);
-                                (lo, hi, ids[i])
-                            }
-                            Fate::Merges(j) => {
-                                let shape = |k: usize| {
-                                    let (lo, hi) = cols.get(k);
-                                    f.box_with_corners(lo, hi).expect("box shapes have corners")
-                                };
-                                // The fitter's own merge, so boxes merge one way only.
-                                let s = f.merge(&shape(i), &shape(j));
-                                let (lo, hi) = f.corners(&s).expect("box shapes have corners");
-                                let (a, b) = (ids[i], ids[j]);
-                                out_hulls[p] = f.parent_hull(
-                                    &s,
-                                    child(old_hulls, tris, a),
-                                    child(old_hulls, tris, b),
-                                );
-                                out_children[p] = [a, b];
-                                p += 1;
-                                (lo, hi, first_new + (first_pair + p - 1) as u32)
-                            }
-                            Fate::Absorbed => continue,
-                        };
-                        for a in 0..3 {
-                            out_cols[a][k] = lo[a];
-                            out_cols[3 + a][k] = hi[a];
-                        }
-                        out_ids[k] = id;
-                        k += 1;
-                    }
-                },
-            );
-        std::mem::swap(&mut cols, &mut next);
-        std::mem::swap(&mut ids, &mut next_ids);
-        made += merges;
-        m = kept;
-        opts.report(1.0 - (kept - 1) as f32 / (n.max(2) - 1) as f32);
     }
-    let root = if m == 1 {
-        ids[0]
-    } else {
-        // The top, split over the clusters left (their shapes rebuilt from the columns).
-        let count = subtree_counts(n, &children[..made]);
-        let shapes: Vec<F::Shape> = (0..m)
-            .map(|i| {
-                let (lo, hi) = cols.get(i);
-                f.box_with_corners(lo, hi).expect("box shapes have corners")
-            })
-            .collect();
+
+    /// Merge: every mutual pair (i, j), i < j, becomes one new node, its box the fitter's
+    /// merge of theirs, its hull and children written to `tree` in position order, and
+    /// `tree.made` counts it. The clusters kept (those that stay and the merges, each at
+    /// the place of its lower partner) go, in position order, to the next round's boxes
+    /// and ids; [`Live::compact`] makes them the live ones. One task per [`CHUNK`]
+    /// clusters, each writing where `plan` says.
+    fn merge<F: Fitter>(
+        &mut self,
+        f: &F,
+        tris: &[[Vec3; 3]],
+        plan: &Plan,
+        tree: &mut Grown<F::Hull>,
+    ) {
+        let n = tris.len();
+        let made = tree.made;
+        let (old_hulls, new_hulls) = tree.hulls.split_at_mut(n + made);
+        let round = Round {
+            f,
+            tris,
+            cols: &self.cols,
+            ids: &self.ids,
+            nn: &self.nn[..self.m],
+            old_hulls,
+            first_new: (n + made) as u32,
+        };
+        split_columns(&mut self.next, &plan.kept_lens)
+            .into_par_iter()
+            .zip(split_lengths(
+                &mut self.next_ids[..plan.kept],
+                &plan.kept_lens,
+            ))
+            .zip(split_lengths(
+                &mut tree.children[made..made + plan.merges],
+                &plan.pair_lens,
+            ))
+            .zip(split_lengths(
+                &mut new_hulls[..plan.merges],
+                &plan.pair_lens,
+            ))
+            .zip(plan.pair_starts.par_iter().copied())
+            .enumerate()
+            .for_each(|(c, ((((cols, ids), children), hulls), first_pair))| {
+                round.chunk(
+                    c,
+                    ChunkOut {
+                        cols,
+                        ids,
+                        children,
+                        hulls,
+                        first_pair,
+                    },
+                );
+            });
+        tree.made += plan.merges;
+    }
+
+    /// Compact: the `kept` clusters [`Live::merge`] wrote become the live ones, in the
+    /// same positions; the old round's room is the next round's.
+    fn compact(&mut self, kept: usize) {
+        std::mem::swap(&mut self.cols, &mut self.next);
+        std::mem::swap(&mut self.ids, &mut self.next_ids);
+        self.m = kept;
+    }
+
+    /// The root's node id: the one cluster left's, or, with more left, the top split's
+    /// over them (their shapes rebuilt from the columns), which writes the top's merges
+    /// after `tree`'s.
+    fn root<F: Fitter>(
+        &self,
+        f: &F,
+        tris: &[[Vec3; 3]],
+        tree: &mut Grown<F::Hull>,
+        opts: &BuildOptions,
+    ) -> u32 {
+        let (m, made) = (self.m, tree.made);
+        if m == 1 {
+            return self.ids[0];
+        }
+        let count = subtree_counts(tris.len(), &tree.children[..made]);
+        let shapes: Vec<F::Shape> = (0..m).map(|i| shape_at(f, &self.cols, i)).collect();
+        let ids = &self.ids;
         let mut items: Vec<Item> = (0..m)
             .map(|i| Item::of(f, &shapes[i], ids[i], i as u32, count[ids[i] as usize], 0))
             .collect();
@@ -183,17 +229,178 @@ pub(crate) fn cluster<F: Fitter>(
             tris,
             &shapes,
             &mut items,
-            &mut children[made..],
-            &mut hulls,
+            &mut tree.children[made..],
+            &mut tree.hulls,
             opts.top_split.reinsert,
         )
-    };
-    BuildTree {
-        n,
-        children,
-        hulls,
-        root,
-        children_first: true,
+    }
+}
+
+/// Progress: the share of the merges to the top made once `kept` of n clusters are left.
+#[inline]
+fn progress(n: usize, kept: usize) -> f32 {
+    1.0 - (kept - 1) as f32 / (n.max(2) - 1) as f32
+}
+
+/// The leaves' boxes in the order `order`: position k holds the corners of triangle
+/// `order[k]`'s leaf shape. One task per [`CHUNK`] positions.
+fn leaf_columns<F: Fitter>(f: &F, tris: &[[Vec3; 3]], order: &[u32]) -> BoxColumns {
+    let n = tris.len();
+    let mut cols = BoxColumns::new(n);
+    let chunk_lens: Vec<usize> = (0..n.div_ceil(CHUNK))
+        .map(|c| CHUNK.min(n - c * CHUNK))
+        .collect();
+    split_columns(&mut cols, &chunk_lens)
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, mut piece)| {
+            for k in 0..chunk_lens[c] {
+                // Triangles are read in Morton order, out of memory order.
+                if let Some(&t) = order.get(c * CHUNK + k + 16) {
+                    crate::memory::prefetch(&tris[t as usize]);
+                }
+                let (lo, hi) = f
+                    .corners(&f.leaf_shape(&tris[order[c * CHUNK + k] as usize]))
+                    .expect("box shapes have corners");
+                put_corners(&mut piece, k, lo, hi);
+            }
+        });
+    cols
+}
+
+/// How a round's survivors and merges fall to the chunks of [`CHUNK`] clusters, so that
+/// every chunk knows where it writes.
+struct Plan {
+    /// Per chunk, the clusters it keeps (those that stay, and its merges).
+    kept_lens: Vec<usize>,
+    /// Per chunk, the merges it makes.
+    pair_lens: Vec<usize>,
+    /// Per chunk, how many merges the chunks before it make.
+    pair_starts: Vec<usize>,
+    /// The clusters kept in all.
+    kept: usize,
+    /// The merges in all (never 0).
+    merges: usize,
+}
+
+impl Plan {
+    /// Mutual pairs: the plan of the round whose nearest neighbours are `nn`.
+    fn of(nn: &[u32]) -> Self {
+        let counts = chunk_counts(nn);
+        let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
+        let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
+        let kept: usize = kept_lens.iter().sum();
+        let merges: usize = pair_lens.iter().sum();
+        debug_assert!(merges > 0, "the cheapest pair is always mutual");
+        let mut pair_start = 0;
+        let pair_starts = pair_lens
+            .iter()
+            .map(|&l| {
+                pair_start += l;
+                pair_start - l
+            })
+            .collect();
+        Self {
+            kept_lens,
+            pair_lens,
+            pair_starts,
+            kept,
+            merges,
+        }
+    }
+}
+
+/// What every chunk of a round's merge reads.
+struct Round<'a, F: Fitter> {
+    f: &'a F,
+    tris: &'a [[Vec3; 3]],
+    /// The live clusters' boxes and node ids.
+    cols: &'a BoxColumns,
+    ids: &'a [u32],
+    /// The live clusters' nearest neighbours (m of them).
+    nn: &'a [u32],
+    /// The hulls of the nodes made before this round.
+    old_hulls: &'a [F::Hull],
+    /// The node id of the round's first merge.
+    first_new: u32,
+}
+
+/// Where one chunk of a round's merge writes.
+struct ChunkOut<'a, H> {
+    /// The next round's boxes and ids of the clusters the chunk keeps.
+    cols: [&'a mut [f32]; 6],
+    ids: &'a mut [u32],
+    /// The children and hulls of the chunk's merges.
+    children: &'a mut [[u32; 2]],
+    hulls: &'a mut [H],
+    /// How many merges the chunks before make.
+    first_pair: usize,
+}
+
+impl<F: Fitter> Round<'_, F> {
+    /// Chunk `c`'s part of [`Live::merge`]: its clusters that stay and its merges, in
+    /// position order, to `out`; the absorbed partners left out.
+    #[inline]
+    fn chunk(&self, c: usize, mut out: ChunkOut<'_, F::Hull>) {
+        let m = self.nn.len();
+        let (mut k, mut p) = (0, 0);
+        for i in c * CHUNK..((c + 1) * CHUNK).min(m) {
+            let (lo, hi, id) = match fate(self.nn, i) {
+                Fate::Stays => {
+                    let (lo, hi) = self.cols.get(i);
+                    (lo, hi, self.ids[i])
+                }
+                Fate::Merges(j) => {
+                    let (lo, hi) = self.pair(i, j, &mut out.hulls[p], &mut out.children[p]);
+                    p += 1;
+                    (lo, hi, self.first_new + (out.first_pair + p - 1) as u32)
+                }
+                Fate::Absorbed => continue,
+            };
+            put_corners(&mut out.cols, k, lo, hi);
+            out.ids[k] = id;
+            k += 1;
+        }
+    }
+
+    /// Merges the clusters at positions i and j: writes the new node's hull and children
+    /// and returns its box's corners.
+    #[inline(always)]
+    fn pair(
+        &self,
+        i: usize,
+        j: usize,
+        hull: &mut F::Hull,
+        children: &mut [u32; 2],
+    ) -> ([f32; 3], [f32; 3]) {
+        let f = self.f;
+        // The fitter's own merge, so boxes merge one way only.
+        let s = f.merge(&shape_at(f, self.cols, i), &shape_at(f, self.cols, j));
+        let (lo, hi) = f.corners(&s).expect("box shapes have corners");
+        let (a, b) = (self.ids[i], self.ids[j]);
+        *hull = f.parent_hull(
+            &s,
+            child(self.old_hulls, self.tris, a),
+            child(self.old_hulls, self.tris, b),
+        );
+        *children = [a, b];
+        (lo, hi)
+    }
+}
+
+/// The fitter's shape of the box at position `k` of `cols`.
+#[inline(always)]
+fn shape_at<F: Fitter>(f: &F, cols: &BoxColumns, k: usize) -> F::Shape {
+    let (lo, hi) = cols.get(k);
+    f.box_with_corners(lo, hi).expect("box shapes have corners")
+}
+
+/// Writes corners `lo`, `hi` to position `k` of the six column pieces.
+#[inline(always)]
+fn put_corners(cols: &mut [&mut [f32]; 6], k: usize, lo: [f32; 3], hi: [f32; 3]) {
+    for a in 0..3 {
+        cols[a][k] = lo[a];
+        cols[3 + a][k] = hi[a];
     }
 }
 

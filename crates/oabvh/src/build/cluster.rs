@@ -142,6 +142,36 @@ impl<F: Fitter> Store<'_, F> {
         }
     }
 
+    /// Prefetches what merging clusters `a` and `b` reads: each one's shape (or
+    /// triangle), then its hull (in `hulls`).
+    #[inline(always)]
+    fn prefetch_merge(&self, hulls: &[F::Hull], a: Cl, b: Cl) {
+        for c in [a, b] {
+            self.prefetch(c);
+            crate::memory::prefetch(&hulls[c.id as usize]);
+        }
+    }
+
+    /// Merges clusters `a` and `b` (their hulls in `hulls`): writes the merged shape to
+    /// slot `slot` and returns the merged node's hull.
+    ///
+    /// # Safety
+    /// As for [`Store::merged_shape`]; `slot` must lie within the merged shapes' room,
+    /// and no other task may read or write it meanwhile.
+    #[inline(always)]
+    unsafe fn merge(&self, hulls: &[F::Hull], a: Cl, b: Cl, slot: u32) -> F::Hull {
+        // SAFETY: as the caller promises.
+        let s = unsafe { self.merged_shape(a, b) };
+        let hull = self.f.parent_hull(
+            &s,
+            child(hulls, self.tris, a.id),
+            child(hulls, self.tris, b.id),
+        );
+        // SAFETY: as the caller promises.
+        unsafe { self.merged.0.add(slot as usize).write(s) };
+        hull
+    }
+
     /// Where the shapes of `cls` are, in order, into `g`, with the widest instructions
     /// this CPU has (the leaves' shapes, 144 dot products each, are computed into
     /// `g.leaves`; the same results either way).
@@ -441,174 +471,232 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
     search: Search,
     opts: &BuildOptions,
 ) -> BuildTree<F::Hull> {
-    let n = tris.len();
-    let mut hulls = leaf_hulls(f, tris);
-    let mut children: Vec<[u32; 2]> = huge_vec(n.saturating_sub(1));
-    // Room for every slot the merges can take (at most n/2) and the leaves left for the
-    // top split (merges of two leaves plus leaves left never exceed n); pages that are
-    // never written are never touched.
-    let mut merged: Vec<F::Shape> = huge_vec(n);
-    let mut cls: Vec<Cl> = order.iter().map(|&id| Cl { id, shape: 0 }).collect();
-    let mut next_cls: Vec<Cl> = huge_vec_of(n, Cl::default());
-    // A round's new children and hulls, grown to the most merges a round has made (about
-    // a tenth of the clusters), not filled for the most it could (half).
-    let mut new_children: Vec<[u32; 2]> = huge_vec(n / 2);
-    let mut new_hulls: Vec<F::Hull> = huge_vec(n / 2);
+    let mut rounds = Rounds::new(f, tris, &order);
     // The reference builder clusters to the root; PLOC leaves its top to the split.
     let stop = match search {
-        Search::Window(_) => opts.top_clusters(n),
+        Search::Window(_) => opts.top_clusters(tris.len()),
         Search::All => 1,
     };
-    while cls.len() > stop {
-        let m = cls.len();
-        let written = merged.len();
-        let store = Store {
+    while rounds.cls.len() > stop {
+        rounds.round(search);
+        opts.report(rounds.progress());
+    }
+    rounds.finish(opts)
+}
+
+/// The state of [`cluster_in_slots`] between rounds: the tree so far, the clusters of
+/// the current order, and the room a round writes into.
+struct Rounds<'a, F: Fitter> {
+    f: &'a F,
+    tris: &'a [[Vec3; 3]],
+    /// How many triangles (leaves, ids `0..n`); merged node `n + k` is the k-th merge.
+    n: usize,
+    /// Every node's hull: the leaves', then the merged nodes' in the order made.
+    hulls: Vec<F::Hull>,
+    /// Node `n + k`'s children.
+    children: Vec<[u32; 2]>,
+    /// The merged clusters' shapes: the slots below its length are written.
+    merged: Vec<F::Shape>,
+    /// The clusters of the current order.
+    cls: Vec<Cl>,
+    /// The next order, as a round writes it.
+    next_cls: Vec<Cl>,
+    /// A round's new children and hulls, in the order of its merges.
+    new_children: Vec<[u32; 2]>,
+    new_hulls: Vec<F::Hull>,
+}
+
+impl<'a, F: Fitter> Rounds<'a, F> {
+    /// Every triangle a cluster of its own, in the order `order`, with every node's
+    /// leaf hull and the room the rounds write into.
+    fn new(f: &'a F, tris: &'a [[Vec3; 3]], order: &[u32]) -> Self {
+        let n = tris.len();
+        Rounds {
             f,
             tris,
-            merged: ShapeSlots(merged.as_mut_ptr()),
-        };
-        // SAFETY: slots below `written` are written; nothing writes during the search.
-        let nn = unsafe { nearest(&store, &cls, search) };
-        let counts = chunk_counts(&nn);
-        let kept: usize = counts.iter().map(|c| c.0).sum();
-        let merges: usize = counts.iter().map(|c| c.1).sum();
-        debug_assert!(merges > 0, "the cheapest pair is always mutual");
-        // New slots, for merges of two leaves, numbered chunk by chunk from `written`.
-        let fresh: Vec<usize> = (0..counts.len())
-            .into_par_iter()
-            .map(|c| {
-                (c * CHUNK..((c + 1) * CHUNK).min(m))
-                    .filter(|&i| match fate(&nn, i) {
-                        Fate::Merges(j) => (cls[i].id as usize) < n && (cls[j].id as usize) < n,
-                        _ => false,
-                    })
-                    .count()
-            })
-            .collect();
-        let first_new = (n + children.len()) as u32;
-        if new_children.len() < merges {
-            new_children.resize(merges, [0; 2]);
-            new_hulls.resize(merges, F::Hull::default());
+            n,
+            hulls: leaf_hulls(f, tris),
+            children: huge_vec(n.saturating_sub(1)),
+            // Room for every slot the merges can take (at most n/2) and the leaves left
+            // for the top split (merges of two leaves plus leaves left never exceed n);
+            // pages that are never written are never touched.
+            merged: huge_vec(n),
+            cls: order.iter().map(|&id| Cl { id, shape: 0 }).collect(),
+            next_cls: huge_vec_of(n, Cl::default()),
+            // A round's new children and hulls, grown to the most merges a round has made
+            // (about a tenth of the clusters), not filled for the most it could (half).
+            new_children: huge_vec(n / 2),
+            new_hulls: huge_vec(n / 2),
         }
-        let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
-        let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
-        let prefix = |lens: &[usize], base: usize| -> Vec<usize> {
-            let mut at = base;
-            lens.iter()
-                .map(|&l| {
-                    at += l;
-                    at - l
-                })
-                .collect()
+    }
+
+    /// One round: every cluster finds its nearest neighbour, mutual pairs merge, and the
+    /// survivors (the clusters that stay and the merged ones, in order) become the
+    /// current order, at least one fewer than before.
+    fn round(&mut self, search: Search) {
+        let store = self.store();
+        // SAFETY: slots below `merged.len()` are written; nothing writes during the
+        // search.
+        let nn = unsafe { nearest(&store, &self.cls, search) };
+        let first_new = (self.n + self.children.len()) as u32;
+        let plan = Plan::new(&nn, &self.cls, self.n, self.merged.len(), first_new);
+        let across = self.merge_within_chunks(&store, &nn, &plan);
+        self.merge_across_chunks(&store, across);
+        // SAFETY: both merge passes of `plan` have just run.
+        unsafe { self.commit(&plan) };
+    }
+
+    /// What this round reads the clusters' shapes from, the merged slots by pointer (so
+    /// that the merge pass's tasks may write them).
+    fn store(&mut self) -> Store<'a, F> {
+        Store {
+            f: self.f,
+            tris: self.tris,
+            merged: ShapeSlots(self.merged.as_mut_ptr()),
+        }
+    }
+
+    /// The merge pass's parallel part, chunk by chunk ([`Merging::chunk`]): writes every
+    /// survivor to `next_cls[..plan.kept]`, in order, and makes every merge whose partners
+    /// lie in one chunk; returns, per chunk, the merges with a partner in the next chunk
+    /// (at most r per chunk), their slots chosen, for [`Rounds::merge_across_chunks`].
+    fn merge_within_chunks(
+        &mut self,
+        store: &Store<F>,
+        nn: &[u32],
+        plan: &Plan,
+    ) -> Vec<Vec<Across>> {
+        if self.new_children.len() < plan.merges {
+            self.new_children.resize(plan.merges, [0; 2]);
+            self.new_hulls.resize(plan.merges, F::Hull::default());
+        }
+        let pass = Merging {
+            store,
+            hulls: &self.hulls,
+            cls: &self.cls,
+            nn,
+            plan,
         };
-        let starts = prefix(&pair_lens, 0);
-        let fresh_starts = prefix(&fresh, written);
-        let hulls_now = &hulls[..];
-        let cls_now = &cls[..];
-        let store = &store;
-        // A merge whose partner is in the same chunk is done here, in parallel: the
-        // merged shape goes to the slot of a merged partner (theirs alone) or to a new
-        // one of the chunk's own. A merge with a partner in the next chunk (at most r per
-        // chunk) waits for the sequential pass below, its slot chosen here.
-        let across: Vec<Vec<(usize, usize, usize, u32)>> =
-            split_lengths(&mut next_cls[..kept], &kept_lens)
-                .into_par_iter()
-                .zip(split_lengths(&mut new_children[..merges], &pair_lens))
-                .zip(split_lengths(&mut new_hulls[..merges], &pair_lens))
-                .enumerate()
-                .map(|(c, ((out_cls, out_children), out_hulls))| {
-                    let (mut k, mut p, mut q) = (0, 0, 0);
-                    let end = ((c + 1) * CHUNK).min(m);
-                    let mut waiting = Vec::new();
-                    for i in c * CHUNK..end {
-                        // What a merge a few clusters on will read.
-                        if i + PREFETCH_ROWS < end {
-                            if let Fate::Merges(j) = fate(&nn, i + PREFETCH_ROWS) {
-                                for at in [i + PREFETCH_ROWS, j] {
-                                    store.prefetch(cls_now[at]);
-                                    crate::memory::prefetch(&hulls_now[cls_now[at].id as usize]);
-                                }
-                            }
-                        }
-                        match fate(&nn, i) {
-                            Fate::Stays => {
-                                out_cls[k] = cls_now[i];
-                                k += 1;
-                            }
-                            Fate::Merges(j) => {
-                                let (a, b) = (cls_now[i], cls_now[j]);
-                                let slot = if a.id as usize >= n {
-                                    a.shape
-                                } else if b.id as usize >= n {
-                                    b.shape
-                                } else {
-                                    q += 1;
-                                    (fresh_starts[c] + q - 1) as u32
-                                };
-                                if j < end {
-                                    // SAFETY: both partners are this chunk's clusters, whose
-                                    // slots only this task touches in this pass; `slot` is
-                                    // one of theirs or a new one of this chunk's.
-                                    let s = unsafe { store.merged_shape(a, b) };
-                                    out_hulls[p] = f.parent_hull(
-                                        &s,
-                                        child(hulls_now, tris, a.id),
-                                        child(hulls_now, tris, b.id),
-                                    );
-                                    out_children[p] = [a.id, b.id];
-                                    // SAFETY: as above; the slot lies in the room reserved.
-                                    unsafe { store.merged.0.add(slot as usize).write(s) };
-                                } else {
-                                    waiting.push((i, j, starts[c] + p, slot));
-                                }
-                                out_cls[k] = Cl {
-                                    id: first_new + (starts[c] + p) as u32,
-                                    shape: slot,
-                                };
-                                k += 1;
-                                p += 1;
-                            }
-                            Fate::Absorbed => {}
-                        }
-                    }
-                    debug_assert_eq!(q, fresh[c]);
-                    waiting
-                })
-                .collect();
-        // Merges across chunks: their partners' slots were left untouched by the
-        // parallel pass.
-        for (i, j, p, slot) in across.into_iter().flatten() {
-            let (a, b) = (cls[i], cls[j]);
+        split_lengths(&mut self.next_cls[..plan.kept], &plan.kept_lens)
+            .into_par_iter()
+            .zip(split_lengths(
+                &mut self.new_children[..plan.merges],
+                &plan.pair_lens,
+            ))
+            .zip(split_lengths(
+                &mut self.new_hulls[..plan.merges],
+                &plan.pair_lens,
+            ))
+            .enumerate()
+            .map(|(c, ((out_cls, out_children), out_hulls))| {
+                pass.chunk(c, out_cls, out_children, out_hulls)
+            })
+            .collect()
+    }
+
+    /// The merge pass's sequential part: makes the merges across chunks that
+    /// [`Rounds::merge_within_chunks`] left, so that every merge of the round is made.
+    fn merge_across_chunks(&mut self, store: &Store<F>, across: Vec<Vec<Across>>) {
+        // Their partners' slots were left untouched by the parallel pass.
+        for w in across.into_iter().flatten() {
+            let (a, b) = (self.cls[w.i], self.cls[w.j]);
             // SAFETY: no task runs; the partners' slots are written (or leaves), `slot`
             // lies within the room reserved for this round.
-            let s = unsafe { store.merged_shape(a, b) };
-            new_hulls[p] = f.parent_hull(&s, child(&hulls, tris, a.id), child(&hulls, tris, b.id));
-            new_children[p] = [a.id, b.id];
-            // SAFETY: as above.
-            unsafe { store.merged.0.add(slot as usize).write(s) };
+            self.new_hulls[w.p] = unsafe { store.merge(&self.hulls, a, b, w.slot) };
+            self.new_children[w.p] = [a.id, b.id];
         }
-        let now_written = written + fresh.iter().sum::<usize>();
+    }
+
+    /// Ends the round: the slots its merges numbered count as written, its merges join
+    /// the tree (nodes `plan.first_new` on, in order), and its survivors become the
+    /// current order.
+    ///
+    /// # Safety
+    /// Every merge of `plan` must have been made (both merge passes run).
+    unsafe fn commit(&mut self, plan: &Plan) {
+        let now_written = plan.written + plan.fresh.iter().sum::<usize>();
         assert!(
-            now_written <= merged.capacity(),
+            now_written <= self.merged.capacity(),
             "at most n/2 merges of two leaves"
         );
         // SAFETY: every slot below `now_written` is written: the old ones before, each new
-        // one by the one merge it was numbered for.
-        unsafe { merged.set_len(now_written) };
-        children.extend_from_slice(&new_children[..merges]);
-        hulls.extend_from_slice(&new_hulls[..merges]);
-        std::mem::swap(&mut cls, &mut next_cls);
-        cls.truncate(kept);
-        next_cls.resize(kept.max(1), Cl::default());
-        opts.report(1.0 - (kept - 1) as f32 / (n.max(2) - 1) as f32);
+        // one by the one merge it was numbered for (all made, as the caller promises).
+        unsafe { self.merged.set_len(now_written) };
+        self.children
+            .extend_from_slice(&self.new_children[..plan.merges]);
+        self.hulls.extend_from_slice(&self.new_hulls[..plan.merges]);
+        std::mem::swap(&mut self.cls, &mut self.next_cls);
+        self.cls.truncate(plan.kept);
+        self.next_cls.resize(plan.kept.max(1), Cl::default());
     }
-    let root = if cls.len() == 1 {
-        cls[0].id
-    } else {
-        let count = subtree_counts(n, &children);
-        // The leaves left get slots after the merged clusters', so that the split finds
-        // every cluster's shape in one array.
-        let slots: Vec<usize> = cls
+
+    /// The share of the merges made so far (1 with one cluster left).
+    fn progress(&self) -> f32 {
+        1.0 - (self.cls.len() - 1) as f32 / (self.n.max(2) - 1) as f32
+    }
+
+    /// The tree: its root the one cluster left or, where several are left, the root of
+    /// the top that [`split_top`] builds over them.
+    fn finish(mut self, opts: &BuildOptions) -> BuildTree<F::Hull> {
+        let root = if self.cls.len() == 1 {
+            self.cls[0].id
+        } else {
+            self.split_the_top(opts)
+        };
+        BuildTree {
+            n: self.n,
+            children: self.children,
+            hulls: self.hulls,
+            root,
+            children_first: true,
+        }
+    }
+
+    /// Builds the top over the clusters left, each a leaf of it that knows its subtree's
+    /// triangle count, with [`split_top`]; its nodes follow the merges'. Returns its
+    /// root.
+    fn split_the_top(&mut self, opts: &BuildOptions) -> u32 {
+        let f = self.f;
+        let count = subtree_counts(self.n, &self.children);
+        let slots = self.slot_the_leaves_left();
+        let frame = f.split_frame(&self.merged, &slots);
+        let mut items: Vec<Item> = self
+            .cls
+            .iter()
+            .zip(&slots)
+            .map(|(c, &slot)| {
+                Item::of(
+                    f,
+                    &self.merged[slot],
+                    c.id,
+                    slot as u32,
+                    count[c.id as usize],
+                    frame,
+                )
+            })
+            .collect();
+        let made = self.children.len();
+        let top = items.len() - 1;
+        self.children.resize(made + top, [0; 2]);
+        self.hulls.resize(self.n + made + top, F::Hull::default());
+        split_top(
+            f,
+            self.tris,
+            &self.merged,
+            &mut items,
+            &mut self.children[made..],
+            &mut self.hulls,
+            opts.top_split.reinsert,
+        )
+    }
+
+    /// Gives each leaf left a slot, after the merged clusters', holding its shape, so
+    /// that the split finds every cluster's shape in one array; returns every cluster's
+    /// slot, in order.
+    fn slot_the_leaves_left(&mut self) -> Vec<usize> {
+        let (f, tris, n) = (self.f, self.tris, self.n);
+        let merged = &mut self.merged;
+        self.cls
             .iter()
             .map(|c| {
                 if (c.id as usize) < n {
@@ -618,42 +706,184 @@ pub(crate) fn cluster_in_slots<F: Fitter>(
                     c.shape as usize
                 }
             })
-            .collect();
-        let frame = f.split_frame(&merged, &slots);
-        let mut items: Vec<Item> = cls
-            .iter()
-            .zip(&slots)
-            .map(|(c, &slot)| {
-                Item::of(
-                    f,
-                    &merged[slot],
-                    c.id,
-                    slot as u32,
-                    count[c.id as usize],
-                    frame,
-                )
+            .collect()
+    }
+}
+
+/// A round's bookkeeping, from the neighbours alone: per chunk of [`CHUNK`] clusters,
+/// how many survivors and merges it makes and where it writes them, so that the chunks
+/// merge in parallel into ranges of their own.
+struct Plan {
+    /// Slots below this were written before the round.
+    written: usize,
+    /// The node id of the round's first merge.
+    first_new: u32,
+    /// Survivors (the clusters that stay and the merged ones) in all.
+    kept: usize,
+    /// Merges in all (at least one).
+    merges: usize,
+    /// Per chunk: its survivors.
+    kept_lens: Vec<usize>,
+    /// Per chunk: its merges.
+    pair_lens: Vec<usize>,
+    /// Per chunk: its merges of two leaves, each of which takes a new slot.
+    fresh: Vec<usize>,
+    /// Per chunk: the number of its first merge among the round's.
+    starts: Vec<usize>,
+    /// Per chunk: its first new slot (numbered chunk by chunk from `written`).
+    fresh_starts: Vec<usize>,
+}
+
+impl Plan {
+    /// The plan of the round in which clusters `cls` (of n triangles) have nearest
+    /// neighbours `nn`, with `written` slots written and `first_new` the next node id.
+    fn new(nn: &[u32], cls: &[Cl], n: usize, written: usize, first_new: u32) -> Self {
+        let m = cls.len();
+        let counts = chunk_counts(nn);
+        let kept: usize = counts.iter().map(|c| c.0).sum();
+        let merges: usize = counts.iter().map(|c| c.1).sum();
+        debug_assert!(merges > 0, "the cheapest pair is always mutual");
+        // New slots, for merges of two leaves, numbered chunk by chunk from `written`.
+        let fresh: Vec<usize> = (0..counts.len())
+            .into_par_iter()
+            .map(|c| {
+                (c * CHUNK..((c + 1) * CHUNK).min(m))
+                    .filter(|&i| match fate(nn, i) {
+                        Fate::Merges(j) => (cls[i].id as usize) < n && (cls[j].id as usize) < n,
+                        _ => false,
+                    })
+                    .count()
             })
             .collect();
-        let made = children.len();
-        let top = items.len() - 1;
-        children.resize(made + top, [0; 2]);
-        hulls.resize(n + made + top, F::Hull::default());
-        split_top(
-            f,
-            tris,
-            &merged,
-            &mut items,
-            &mut children[made..],
-            &mut hulls,
-            opts.top_split.reinsert,
-        )
-    };
-    BuildTree {
-        n,
-        children,
-        hulls,
-        root,
-        children_first: true,
+        let kept_lens: Vec<usize> = counts.iter().map(|c| c.0).collect();
+        let pair_lens: Vec<usize> = counts.iter().map(|c| c.1).collect();
+        let starts = run_starts(&pair_lens, 0);
+        let fresh_starts = run_starts(&fresh, written);
+        Plan {
+            written,
+            first_new,
+            kept,
+            merges,
+            kept_lens,
+            pair_lens,
+            fresh,
+            starts,
+            fresh_starts,
+        }
+    }
+}
+
+/// Where each of consecutive runs of these lengths starts, the first at `base`.
+fn run_starts(lens: &[usize], base: usize) -> Vec<usize> {
+    let mut at = base;
+    lens.iter()
+        .map(|&l| {
+            at += l;
+            at - l
+        })
+        .collect()
+}
+
+/// What the merge pass's tasks share: the round's clusters, their nearest neighbours,
+/// the hulls so far, and the round's plan.
+struct Merging<'r, 'a, F: Fitter> {
+    store: &'r Store<'a, F>,
+    hulls: &'r [F::Hull],
+    cls: &'r [Cl],
+    nn: &'r [u32],
+    plan: &'r Plan,
+}
+
+/// A merge of cluster `i` with cluster `j` of the next chunk, left for the sequential
+/// pass: the round's `p`-th, into slot `slot`.
+struct Across {
+    i: usize,
+    j: usize,
+    p: usize,
+    slot: u32,
+}
+
+impl<F: Fitter> Merging<'_, '_, F> {
+    /// Chunk c's part of the merge pass. Its survivors go, in order, to `out_cls`; its
+    /// merges (the round's from `plan.starts[c]` on) to `out_children` and `out_hulls`,
+    /// in order, their shapes to the slot of a merged partner (theirs alone) or to a new
+    /// one of the chunk's own. A merge with a partner in the next chunk gets its survivor
+    /// (and slot) here, but its children, hull and shape are left to the sequential
+    /// pass: it is returned, in order.
+    fn chunk(
+        &self,
+        c: usize,
+        out_cls: &mut [Cl],
+        out_children: &mut [[u32; 2]],
+        out_hulls: &mut [F::Hull],
+    ) -> Vec<Across> {
+        let Merging {
+            store,
+            hulls,
+            cls,
+            nn,
+            plan,
+        } = *self;
+        let n = store.tris.len();
+        let (mut k, mut p) = (0, 0);
+        let mut fresh = plan.fresh_starts[c];
+        let end = ((c + 1) * CHUNK).min(cls.len());
+        let mut waiting = Vec::new();
+        for i in c * CHUNK..end {
+            // What a merge a few clusters on will read.
+            if i + PREFETCH_ROWS < end {
+                if let Fate::Merges(j) = fate(nn, i + PREFETCH_ROWS) {
+                    store.prefetch_merge(hulls, cls[i + PREFETCH_ROWS], cls[j]);
+                }
+            }
+            match fate(nn, i) {
+                Fate::Stays => {
+                    out_cls[k] = cls[i];
+                    k += 1;
+                }
+                Fate::Merges(j) => {
+                    let (a, b) = (cls[i], cls[j]);
+                    let slot = slot_of(a, b, n, &mut fresh);
+                    if j < end {
+                        // SAFETY: both partners are this chunk's clusters, whose slots
+                        // only this task touches in this pass; `slot` is one of theirs or
+                        // a new one of this chunk's, in the room reserved.
+                        out_hulls[p] = unsafe { store.merge(hulls, a, b, slot) };
+                        out_children[p] = [a.id, b.id];
+                    } else {
+                        waiting.push(Across {
+                            i,
+                            j,
+                            p: plan.starts[c] + p,
+                            slot,
+                        });
+                    }
+                    out_cls[k] = Cl {
+                        id: plan.first_new + (plan.starts[c] + p) as u32,
+                        shape: slot,
+                    };
+                    k += 1;
+                    p += 1;
+                }
+                Fate::Absorbed => {}
+            }
+        }
+        debug_assert_eq!(fresh - plan.fresh_starts[c], plan.fresh[c]);
+        waiting
+    }
+}
+
+/// The slot of the merge of clusters `a` and `b`: a merged partner's (`a`'s first) or,
+/// for two leaves, the next new one, `*fresh`, which it counts on.
+#[inline(always)]
+fn slot_of(a: Cl, b: Cl, n: usize, fresh: &mut usize) -> u32 {
+    if a.id as usize >= n {
+        a.shape
+    } else if b.id as usize >= n {
+        b.shape
+    } else {
+        *fresh += 1;
+        (*fresh - 1) as u32
     }
 }
 

@@ -8,7 +8,9 @@
 
 use super::binned::Bounds;
 use super::fit::{Child, Fitter};
+use crate::geom::Hull;
 use glam::Vec3;
+use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -172,156 +174,349 @@ pub(crate) struct Tree<'a, H> {
 pub(crate) fn optimize<F: Fitter, L: Leaves<F>>(
     f: &F,
     leaves: &L,
-    tree: Tree<F::Hull>,
+    mut tree: Tree<F::Hull>,
     fraction: f32,
 ) -> u32 {
-    use rayon::prelude::*;
     let n = leaves.len();
     if n < 4 || fraction.is_nan() || fraction <= 0.0 {
         return tree.root;
     }
-    let total = 2 * n - 1;
-    let mut parent = vec![NONE; total];
-    for (i, c) in tree.children.iter().enumerate() {
-        for &k in c {
-            parent[k as usize] = (n + i) as u32;
+    let mut topo = Topo::new(leaves, tree.children, tree.root);
+    let mut cand = Candidates::pick(&topo, fraction);
+    let Some(dirty) = move_while_it_pays(&mut topo, &mut cand) else {
+        return tree.root;
+    };
+    drop(cand);
+    let order = PostOrder::of(&topo);
+    order.renumber(&topo, &mut tree);
+    order.refit(f, leaves, tree, &dirty)
+}
+
+impl Topo {
+    /// The tree over `leaves` with inner node `n + k`'s children `children[k]` (each
+    /// after its children) and root `root`, every node's box fitted to its leaves'.
+    fn new<F: Fitter, L: Leaves<F>>(leaves: &L, children: &[[u32; 2]], root: u32) -> Topo {
+        let n = leaves.len();
+        let mut parent = vec![NONE; 2 * n - 1];
+        for (i, c) in children.iter().enumerate() {
+            for &k in c {
+                parent[k as usize] = (n + i) as u32;
+            }
+        }
+        let mut boxes: Vec<Bounds> = (0..n).into_par_iter().map(|i| leaves.bounds(i)).collect();
+        boxes.reserve(n - 1);
+        for c in children.iter() {
+            let b = boxes[c[0] as usize].union(&boxes[c[1] as usize]);
+            boxes.push(b);
+        }
+        Topo {
+            n,
+            children: children.to_vec(),
+            parent,
+            boxes,
+            root,
         }
     }
-    let mut boxes: Vec<Bounds> = (0..n).into_par_iter().map(|i| leaves.bounds(i)).collect();
-    boxes.reserve(n - 1);
-    for c in tree.children.iter() {
-        let b = boxes[c[0] as usize].union(&boxes[c[1] as usize]);
-        boxes.push(b);
+
+    /// The candidate scores of inner node `n + i`'s children: the area of their parent
+    /// that their sibling leaves unexplained, or −∞ (never moved) below the root.
+    #[inline]
+    fn scores(&self, i: usize) -> [(f32, u32); 2] {
+        let n = self.n;
+        let [a, b] = self.children[i];
+        if self.parent[n + i] == NONE {
+            return [(f32::NEG_INFINITY, a), (f32::NEG_INFINITY, b)];
+        }
+        let (aa, ab) = (
+            self.boxes[a as usize].half_area(),
+            self.boxes[b as usize].half_area(),
+        );
+        let ap = self.boxes[n + i].half_area();
+        [(ap - ab, a), (ap - aa, b)]
     }
-    let mut topo = Topo {
-        n,
-        children: tree.children.to_vec(),
-        parent,
-        boxes,
-        root: tree.root,
-    };
-    // Candidates: the nodes below the root's children, by the area of their parent that
-    // their sibling leaves unexplained (read parent by parent, in id order).
-    let count = ((total as f64 * fraction as f64) as usize).max(1);
-    let mut pairs = Vec::new();
-    (0..n - 1)
-        .into_par_iter()
-        .map(|i| {
-            let [a, b] = topo.children[i];
-            if topo.parent[n + i] == NONE {
-                return [(f32::NEG_INFINITY, a), (f32::NEG_INFINITY, b)];
-            }
-            let (aa, ab) = (
-                topo.boxes[a as usize].half_area(),
-                topo.boxes[b as usize].half_area(),
-            );
-            let ap = topo.boxes[n + i].half_area();
-            [(ap - ab, a), (ap - aa, b)]
-        })
-        .collect_into_vec(&mut pairs);
-    let cand = pairs.as_flattened_mut();
-    let k = count.min(cand.len());
-    let mut dirty = vec![false; total];
-    cand.select_nth_unstable_by(k - 1, |a, b| b.0.total_cmp(&a.0));
-    let cand = &mut cand[..k];
-    // Only the first batch is put in order before it is known whether to go on.
-    let first = BATCH.min(k);
-    if first < k {
-        cand.select_nth_unstable_by(first - 1, |a, b| b.0.total_cmp(&a.0));
+
+    /// The tree's cost by its boxes: Σ of the inner nodes' areas, in id order.
+    fn cost(&self) -> f64 {
+        self.boxes[self.n..]
+            .iter()
+            .map(|b| b.half_area() as f64)
+            .sum()
     }
-    cand[..first].sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
-    // The tree's cost by its boxes (Σ inner areas), and what each batch of moves saved:
-    // once a batch saves less than [`MIN_BATCH_GAIN`] of it, the rest would save less.
-    let start: f64 = topo.boxes[n..].iter().map(|b| b.half_area() as f64).sum();
-    let mut cost = start;
-    let mut heap = BinaryHeap::new();
+
+    /// The parent and grandparent of candidate `x` (scored `score`) where it may move
+    /// now: it was scored (not −∞) and is neither the root nor a child of the root,
+    /// whatever the moves before made it; else `None`.
+    #[inline]
+    fn movable(&self, score: f32, x: u32) -> Option<(u32, u32)> {
+        let p = self.parent[x as usize];
+        if score == f32::NEG_INFINITY || p == NONE || self.parent[p as usize] == NONE {
+            return None;
+        }
+        Some((p, self.parent[p as usize]))
+    }
+}
+
+/// Orders candidates best (highest score) first.
+#[inline(always)]
+fn best_first(a: &(f32, u32), b: &(f32, u32)) -> Ordering {
+    b.0.total_cmp(&a.0)
+}
+
+/// The nodes to move: two scored per inner node ([`Topo::scores`]), of which the best
+/// `k` come first, and the first batch of them in order.
+struct Candidates {
+    pairs: Vec<[(f32, u32); 2]>,
+    /// How many are moved at most: the `fraction` of the nodes.
+    k: usize,
+    /// The first batch's length.
+    first: usize,
+}
+
+impl Candidates {
+    /// Scores every node below the root's children (read parent by parent, in id order)
+    /// and picks the best `fraction` of the tree's nodes (at least one); only the first
+    /// batch is put in order before it is known whether to go on.
+    fn pick(topo: &Topo, fraction: f32) -> Self {
+        let n = topo.n;
+        let total = 2 * n - 1;
+        let count = ((total as f64 * fraction as f64) as usize).max(1);
+        let mut pairs = Vec::new();
+        (0..n - 1)
+            .into_par_iter()
+            .map(|i| topo.scores(i))
+            .collect_into_vec(&mut pairs);
+        let cand = pairs.as_flattened_mut();
+        let k = count.min(cand.len());
+        cand.select_nth_unstable_by(k - 1, best_first);
+        let cand = &mut cand[..k];
+        let first = BATCH.min(k);
+        if first < k {
+            cand.select_nth_unstable_by(first - 1, best_first);
+        }
+        cand[..first].sort_unstable_by(best_first);
+        Candidates { pairs, k, first }
+    }
+
+    /// The best `k`.
+    fn best(&mut self) -> &mut [(f32, u32)] {
+        &mut self.pairs.as_flattened_mut()[..self.k]
+    }
+
+    /// Puts the candidates after the first batch in order too.
+    fn order_the_rest(&mut self) {
+        let first = self.first;
+        self.best()[first..].sort_unstable_by(best_first);
+    }
+}
+
+/// Moves the candidates in order, batch by batch, while the batches pay
+/// ([`Savings`]); returns the nodes whose subtrees changed (each with its ancestors),
+/// or `None` where the moves saved too little to keep.
+fn move_while_it_pays(topo: &mut Topo, cand: &mut Candidates) -> Option<Vec<bool>> {
+    let k = cand.k;
+    let mut moves = Moves::new(2 * topo.n - 1);
+    let mut savings = Savings::of(topo);
     let mut done = 0;
     while done < k {
         let end = (done + BATCH).min(k);
-        let mut saved = 0.0f64;
-        for &(score, x) in &cand[done..end] {
-            let p = topo.parent[x as usize];
-            if score == f32::NEG_INFINITY || p == NONE || topo.parent[p as usize] == NONE {
-                continue;
-            }
-            let g = topo.parent[p as usize];
-            saved += topo.reinsert(x, &mut heap) as f64;
-            // Every ancestor of a marked node is marked, so marking up a path stops at a
-            // marked node; `p`, the moved parent, is marked afresh (its ancestors are new).
-            dirty[p as usize] = true;
-            for start in [g, topo.parent[p as usize]] {
-                let mut up = start;
-                while up != NONE && !dirty[up as usize] {
-                    dirty[up as usize] = true;
-                    up = topo.parent[up as usize];
-                }
-            }
-        }
-        cost -= saved;
+        let saved = moves.apply(topo, &cand.best()[done..end]);
+        savings.book(saved);
         if done == 0 {
-            // The first batch saves the most: where it saves less than half of
-            // `MIN_TOTAL_GAIN`, the rest cannot make up the difference.
-            if saved < 0.5 * MIN_TOTAL_GAIN * start {
-                return tree.root;
+            if savings.first_batch_too_little(saved) {
+                return None;
             }
-            cand[first..].sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+            cand.order_the_rest();
         }
         done = end;
-        if saved < MIN_BATCH_GAIN * cost {
+        if savings.batch_too_little(saved) {
             break;
         }
     }
-    if cost > (1.0 - MIN_TOTAL_GAIN) * start {
-        return tree.root;
-    }
-    drop(pairs);
-    // Inner ids again in post order, so that each subtree's inner nodes are one range.
-    let mut inner = Vec::with_capacity(n - 1);
-    let mut size = vec![1u32; total];
-    let mut new_id = vec![NONE; total];
-    let mut stack = vec![(topo.root, false)];
-    while let Some((id, expanded)) = stack.pop() {
-        match topo.kids(id) {
-            Some([a, b]) if !expanded => {
-                stack.push((id, true));
-                stack.push((b, false));
-                stack.push((a, false));
-            }
-            Some([a, b]) => {
-                size[id as usize] = size[a as usize] + size[b as usize];
-                new_id[id as usize] = (n + inner.len()) as u32;
-                inner.push(id);
-            }
-            None => new_id[id as usize] = id,
+    (!savings.too_little_in_all()).then_some(moves.dirty)
+}
+
+/// The moves made so far: every node whose subtree they changed is marked dirty.
+struct Moves {
+    dirty: Vec<bool>,
+    /// The search's heap, kept between moves.
+    heap: BinaryHeap<Entry>,
+}
+
+impl Moves {
+    /// None made yet, in a tree of `total` nodes.
+    fn new(total: usize) -> Self {
+        Moves {
+            dirty: vec![false; total],
+            heap: BinaryHeap::new(),
         }
     }
-    let old_hulls: Vec<F::Hull> = tree.hulls.to_vec();
-    let children: Vec<[u32; 2]> = inner
-        .par_iter()
-        .map(|&id| topo.children[id as usize - n].map(|c| new_id[c as usize]))
-        .collect();
-    tree.children.copy_from_slice(&children);
-    tree.hulls
-        .par_iter_mut()
-        .zip(&inner)
-        .for_each(|(h, &id)| *h = old_hulls[id as usize - n]);
-    let refit = Refit {
-        f,
-        leaves,
-        n,
-        children: tree.children,
-        dirty: &inner
-            .iter()
-            .map(|&id| dirty[id as usize])
-            .collect::<Vec<_>>(),
-        size: &inner
-            .iter()
-            .map(|&id| size[id as usize])
-            .collect::<Vec<_>>(),
-    };
-    let root = (total - 1) as u32;
-    refit.refit(root, tree.hulls);
-    root
+
+    /// Reinserts the batch's candidates in order ([`Topo::reinsert`]), those that may
+    /// move then ([`Topo::movable`]), and marks what they changed; returns the area they
+    /// saved, summed in order.
+    fn apply(&mut self, topo: &mut Topo, batch: &[(f32, u32)]) -> f64 {
+        let mut saved = 0.0f64;
+        for &(score, x) in batch {
+            let Some((p, g)) = topo.movable(score, x) else {
+                continue;
+            };
+            saved += topo.reinsert(x, &mut self.heap) as f64;
+            self.mark(topo, p, g);
+        }
+        saved
+    }
+
+    /// Marks what the move of a node from under parent `p` (then under `g`) changed:
+    /// `p`, the ancestors it left and those it joined.
+    #[inline]
+    fn mark(&mut self, topo: &Topo, p: u32, g: u32) {
+        // Every ancestor of a marked node is marked, so marking up a path stops at a
+        // marked node; `p`, the moved parent, is marked afresh (its ancestors are new).
+        self.dirty[p as usize] = true;
+        for start in [g, topo.parent[p as usize]] {
+            let mut up = start;
+            while up != NONE && !self.dirty[up as usize] {
+                self.dirty[up as usize] = true;
+                up = topo.parent[up as usize];
+            }
+        }
+    }
+}
+
+/// The tree's cost by its boxes (Σ inner areas) before the moves and after the batches
+/// so far: once a batch saves less than [`MIN_BATCH_GAIN`] of it, the rest would save
+/// less.
+struct Savings {
+    start: f64,
+    cost: f64,
+}
+
+impl Savings {
+    /// Before any move.
+    fn of(topo: &Topo) -> Self {
+        let start = topo.cost();
+        Savings { start, cost: start }
+    }
+
+    /// Takes a batch's saving off the cost.
+    #[inline]
+    fn book(&mut self, saved: f64) {
+        self.cost -= saved;
+    }
+
+    /// Whether the first batch saved too little to go on: the first batch saves the
+    /// most, so where it saves less than half of [`MIN_TOTAL_GAIN`], the rest cannot make
+    /// up the difference.
+    #[inline]
+    fn first_batch_too_little(&self, saved: f64) -> bool {
+        saved < 0.5 * MIN_TOTAL_GAIN * self.start
+    }
+
+    /// Whether a batch (booked) saved too little for another: less than
+    /// [`MIN_BATCH_GAIN`] of the cost now.
+    #[inline]
+    fn batch_too_little(&self, saved: f64) -> bool {
+        saved < MIN_BATCH_GAIN * self.cost
+    }
+
+    /// Whether the moves saved too little in all to keep: less than [`MIN_TOTAL_GAIN`]
+    /// of the cost before them.
+    #[inline]
+    fn too_little_in_all(&self) -> bool {
+        self.cost > (1.0 - MIN_TOTAL_GAIN) * self.start
+    }
+}
+
+/// The moved tree's inner nodes in post order (depth first, left before right), so
+/// that each subtree's inner nodes are one range of the new ids.
+struct PostOrder {
+    /// The old id of each new inner node `n + k`.
+    inner: Vec<u32>,
+    /// Leaves under each node (by old id; 1 for a leaf).
+    size: Vec<u32>,
+    /// Each node's new id (a leaf's is its own).
+    new_id: Vec<u32>,
+}
+
+impl PostOrder {
+    /// The order of `topo`'s nodes.
+    fn of(topo: &Topo) -> Self {
+        let n = topo.n;
+        let total = 2 * n - 1;
+        let mut inner = Vec::with_capacity(n - 1);
+        let mut size = vec![1u32; total];
+        let mut new_id = vec![NONE; total];
+        let mut stack = vec![(topo.root, false)];
+        while let Some((id, expanded)) = stack.pop() {
+            match topo.kids(id) {
+                Some([a, b]) if !expanded => {
+                    stack.push((id, true));
+                    stack.push((b, false));
+                    stack.push((a, false));
+                }
+                Some([a, b]) => {
+                    size[id as usize] = size[a as usize] + size[b as usize];
+                    new_id[id as usize] = (n + inner.len()) as u32;
+                    inner.push(id);
+                }
+                None => new_id[id as usize] = id,
+            }
+        }
+        PostOrder {
+            inner,
+            size,
+            new_id,
+        }
+    }
+
+    /// Writes `topo` to `tree` in the new ids: each inner node's children, and its hull
+    /// as it was before the moves (moved to its new id).
+    fn renumber<H: Hull>(&self, topo: &Topo, tree: &mut Tree<H>) {
+        let n = topo.n;
+        let new_id = &self.new_id;
+        let old_hulls: Vec<H> = tree.hulls.to_vec();
+        let children: Vec<[u32; 2]> = self
+            .inner
+            .par_iter()
+            .map(|&id| topo.children[id as usize - n].map(|c| new_id[c as usize]))
+            .collect();
+        tree.children.copy_from_slice(&children);
+        tree.hulls
+            .par_iter_mut()
+            .zip(&self.inner)
+            .for_each(|(h, &id)| *h = old_hulls[id as usize - n]);
+    }
+
+    /// Fits again, in the renumbered `tree`, the hulls of the nodes marked `dirty` (by
+    /// old id); returns the root's new id, the last.
+    fn refit<F: Fitter, L: Leaves<F>>(
+        &self,
+        f: &F,
+        leaves: &L,
+        tree: Tree<F::Hull>,
+        dirty: &[bool],
+    ) -> u32 {
+        let n = leaves.len();
+        let refit = Refit {
+            f,
+            leaves,
+            n,
+            children: tree.children,
+            dirty: &self
+                .inner
+                .iter()
+                .map(|&id| dirty[id as usize])
+                .collect::<Vec<_>>(),
+            size: &self
+                .inner
+                .iter()
+                .map(|&id| self.size[id as usize])
+                .collect::<Vec<_>>(),
+        };
+        let root = (2 * n - 2) as u32;
+        refit.refit(root, tree.hulls);
+        root
+    }
 }
 
 /// The hulls' fit after the moves, over inner ids in post order.
