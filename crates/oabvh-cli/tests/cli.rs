@@ -243,7 +243,8 @@ fn presets_reach_the_builder() {
     assert_eq!(fast["preset"], "fast");
     assert_eq!(fast["ploc_radius"], 2);
     assert_eq!(fast["ploc_cluster"], "aabb");
-    assert_eq!(fast["ploc_top_split"], 0.0);
+    assert_eq!(fast["ploc_top_split"], 0.25);
+    assert_eq!(fast["reinsert"], 0.0);
     assert_eq!(high["builder"], "sbvh");
     // Spatial splits cut some of the room's triangles into pieces.
     assert!(
@@ -545,7 +546,7 @@ fn a_closed_stdout_is_no_panic() {
         .read_line(&mut first)
         .unwrap();
     // The pipe's read end is closed here, while the benchmark still has rows to print.
-    assert!(first.contains("SPEC.md ray sets"), "{first}");
+    assert!(first.contains("Standard ray sets"), "{first}");
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked"), "{err}");
@@ -687,34 +688,24 @@ fn render_errors_are_clear() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("x.jpg"));
 }
 
-/// `--gpu` gives the CPU's image (normals mode: ≥ 99.9 % of pixels identical), or with no
-/// adapter a clear error — a failure when `OABVH_REQUIRE_GPU=1`.
+/// `--gpu` with no adapter (the dx12 backend, not built on Linux) is a clear error; its
+/// image on an adapter is `render_gpu_matches_cpu` in `viewer.rs`.
 #[test]
-fn render_gpu_matches_cpu() {
-    let (c, g) = (tmp("cpu.png"), tmp("gpu.png"));
-    let (cs, gs) = (c.display().to_string(), g.display().to_string());
-    let common = ["--width", "128", "--height", "128"];
-    let out = oabvh(&[&["render", "-o", &cs][..], &common].concat());
-    assert!(out.status.success());
-    let out = oabvh(&[&["render", "--gpu", "-o", &gs][..], &common].concat());
-    if !out.status.success() {
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            err.contains("no GPU adapter") && err.contains("without --gpu"),
-            "{err}"
-        );
-        if std::env::var("OABVH_REQUIRE_GPU").as_deref() == Ok("1") {
-            panic!("{err} and OABVH_REQUIRE_GPU=1");
-        }
-        eprintln!("SKIPPED: {err}");
-        return;
-    }
-    assert!(String::from_utf8_lossy(&out.stdout).contains("on gpu"));
-    let (a, b) = (png(&c), png(&g));
-    let same = a.pixels().zip(b.pixels()).filter(|(x, y)| x == y).count();
+#[cfg(target_os = "linux")]
+fn render_gpu_without_an_adapter_is_a_clear_error() {
+    let o = tmp("no-adapter.png").display().to_string();
+    let out = Command::new(env!("CARGO_BIN_EXE_oabvh"))
+        .args([
+            "render", "--gpu", "-o", &o, "--width", "16", "--height", "16",
+        ])
+        .env("WGPU_BACKEND", "dx12")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        same as f64 >= 0.999 * (128.0 * 128.0),
-        "{same} of 16384 pixels agree"
+        err.contains("no GPU adapter") && err.contains("without --gpu"),
+        "{err}"
     );
 }
 

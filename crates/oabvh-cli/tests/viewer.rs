@@ -1,20 +1,47 @@
-//! The viewer in a real window under Xvfb, on whatever GPU adapter there is (lavapipe in
-//! CI). Without Xvfb or an adapter each test says it skipped — unless
-//! `OABVH_REQUIRE_GPU=1`, when it fails.
+//! The viewer in a real window under Xvfb, and `render --gpu`, on whatever GPU adapter
+//! there is (lavapipe in CI). Without an adapter, Xvfb or (where a test presses keys)
+//! xdotool, the tests that need them are reported as ignored — unless
+//! `OABVH_REQUIRE_GPU=1`, when they run and fail.
 
+#[path = "../../oabvh-gpu/tests/harness/mod.rs"]
+mod harness;
+
+use harness::{trial, Need, GPU};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, ExitCode, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn require() -> bool {
-    std::env::var("OABVH_REQUIRE_GPU").as_deref() == Ok("1")
+static XVFB: Need = Need::new("Xvfb", "OABVH_REQUIRE_GPU", || program("Xvfb", "-version"));
+
+static XDOTOOL: Need = Need::new("xdotool", "OABVH_REQUIRE_GPU", || {
+    program("xdotool", "version")
+});
+
+/// Ok where `name` runs.
+fn program(name: &str, arg: &str) -> Result<(), String> {
+    Command::new(name)
+        .arg(arg)
+        .output()
+        .map(drop)
+        .map_err(|e| format!("{name}: {e}"))
 }
 
-fn skip(why: &str) {
-    if require() {
-        panic!("{why} and OABVH_REQUIRE_GPU=1");
-    }
-    eprintln!("SKIPPED: {why}");
+fn main() -> ExitCode {
+    harness::run(vec![
+        trial!(starts_on_the_embedded_mesh_and_on_a_file, XVFB, GPU),
+        trial!(
+            scripted_keys_move_the_camera_and_a_bad_drop_is_survived,
+            XVFB,
+            GPU
+        ),
+        trial!(real_keys_resizing_and_scaling, XVFB, XDOTOOL, GPU),
+        trial!(no_display_is_a_clear_error),
+        trial!(no_adapter_is_a_clear_error, XVFB),
+        trial!(no_arguments_without_a_display_is_the_viewers_error),
+        trial!(no_arguments_opens_the_viewer, XVFB, XDOTOOL, GPU),
+        trial!(a_bad_first_file_falls_back_to_the_teapot, XVFB, GPU),
+        trial!(render_gpu_matches_cpu, GPU),
+    ])
 }
 
 /// A private X server for one test, killed when dropped.
@@ -46,7 +73,7 @@ impl Drop for Xvfb {
 /// six at once make frames seconds long.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-fn xvfb() -> Option<Xvfb> {
+fn xvfb() -> Xvfb {
     let turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // -displayfd lets the server pick a free display and tell us which.
     let mut child = match Command::new("Xvfb")
@@ -64,10 +91,7 @@ fn xvfb() -> Option<Xvfb> {
         .spawn()
     {
         Ok(c) => c,
-        Err(e) => {
-            skip(&format!("Xvfb not available ({e})"));
-            return None;
-        }
+        Err(e) => panic!("Xvfb not available ({e})"),
     };
     use std::io::BufRead;
     let mut line = String::new();
@@ -85,11 +109,11 @@ fn xvfb() -> Option<Xvfb> {
         );
         std::thread::sleep(Duration::from_millis(20));
     }
-    Some(Xvfb {
+    Xvfb {
         child,
         display: format!(":{n}"),
         _turn: turn,
-    })
+    }
 }
 
 fn teapot() -> PathBuf {
@@ -115,15 +139,15 @@ fn viewer(x: &Xvfb, args: &[&str]) -> Command {
     c
 }
 
-/// Runs the viewer to completion (at most a minute); None (skipped) without an adapter.
-/// A refused X connection (the test's server, not the viewer) is retried once.
-fn run(x: &Xvfb, args: &[&str]) -> Option<Output> {
-    let out = run_once(x, args)?;
+/// Runs the viewer to completion (at most a minute), which must succeed. A refused X
+/// connection (the test's server, not the viewer) is retried once.
+fn run(x: &Xvfb, args: &[&str]) -> Output {
+    let out = run_once(x, args);
     if String::from_utf8_lossy(&out.stderr).contains("Failed to open connection to X server") {
         std::thread::sleep(Duration::from_secs(1));
-        return run_once(x, args).map(checked);
+        return checked(run_once(x, args));
     }
-    Some(checked(out))
+    checked(out)
 }
 
 fn checked(out: Output) -> Output {
@@ -132,7 +156,7 @@ fn checked(out: Output) -> Output {
     out
 }
 
-fn run_once(x: &Xvfb, args: &[&str]) -> Option<Output> {
+fn run_once(x: &Xvfb, args: &[&str]) -> Output {
     let mut child = viewer(x, args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -146,13 +170,7 @@ fn run_once(x: &Xvfb, args: &[&str]) -> Option<Output> {
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    if !out.status.success() && err.contains("no GPU adapter") {
-        skip(&err);
-        return None;
-    }
-    Some(out)
+    child.wait_with_output().unwrap()
 }
 
 fn png(path: &Path) -> image::RgbaImage {
@@ -210,9 +228,8 @@ fn mesh_pixels(img: &image::RgbaImage) -> usize {
         .count()
 }
 
-#[test]
 fn starts_on_the_embedded_mesh_and_on_a_file() {
-    let Some(x) = xvfb() else { return };
+    let x = xvfb();
     for (mesh, args) in [
         (teapot(), vec![]),
         (bunny_small(), vec![bunny_small().display().to_string()]),
@@ -221,7 +238,7 @@ fn starts_on_the_embedded_mesh_and_on_a_file() {
         let mut a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
         let s = shot.display().to_string();
         a.extend(["--frames", "4", "--screenshot", &s, "--resolution", "0.5"]);
-        let Some(out) = run(&x, &a) else { return };
+        let out = run(&x, &a);
         assert!(String::from_utf8_lossy(&out.stdout).contains("screenshot"));
         let img = png(&shot);
         assert_eq!(img.dimensions(), (1280, 720));
@@ -241,9 +258,8 @@ fn starts_on_the_embedded_mesh_and_on_a_file() {
     }
 }
 
-#[test]
 fn scripted_keys_move_the_camera_and_a_bad_drop_is_survived() {
-    let Some(x) = xvfb() else { return };
+    let x = xvfb();
     let (a, b, c) = (tmp("key-a.png"), tmp("key-b.png"), tmp("drop.png"));
     let bad = tmp("bad.obj");
     std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nf 1 2 9\n").unwrap();
@@ -261,9 +277,7 @@ fn scripted_keys_move_the_camera_and_a_bad_drop_is_survived() {
     )
     .unwrap();
     let s = script.display().to_string();
-    let Some(_) = run(&x, &["--script", &s, "--resolution", "0.5"]) else {
-        return;
-    };
+    run(&x, &["--script", &s, "--resolution", "0.5"]);
     let (ia, ib, ic) = (png(&a), png(&b), png(&c));
     let differ = ia.pixels().zip(ib.pixels()).filter(|(p, q)| p != q).count();
     assert!(differ > 20_000, "moving changed only {differ} pixels");
@@ -282,13 +296,8 @@ fn scripted_keys_move_the_camera_and_a_bad_drop_is_survived() {
 }
 
 /// Real X key events (xdotool), a resize and high-DPI scaling.
-#[test]
 fn real_keys_resizing_and_scaling() {
-    let Some(x) = xvfb() else { return };
-    if Command::new("xdotool").arg("version").output().is_err() {
-        skip("xdotool not available");
-        return;
-    }
+    let x = xvfb();
     let (a, b) = (tmp("x-a.png"), tmp("x-b.png"));
     let script = tmp("x-script.txt");
     std::fs::write(
@@ -326,10 +335,6 @@ fn real_keys_resizing_and_scaling() {
                 .unwrap()
                 .read_to_string(&mut err)
                 .unwrap();
-            if err.contains("no GPU adapter") {
-                skip(&err);
-                return;
-            }
             panic!("viewer exited ({st}): {err}");
         }
         assert!(
@@ -414,8 +419,7 @@ fn real_keys_resizing_and_scaling() {
     }
 }
 
-#[test]
-fn no_adapter_or_no_display_is_a_clear_error() {
+fn no_display_is_a_clear_error() {
     let out = Command::new(env!("CARGO_BIN_EXE_oabvh"))
         .args(["view", "--frames", "1"])
         .env_remove("DISPLAY")
@@ -425,7 +429,10 @@ fn no_adapter_or_no_display_is_a_clear_error() {
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("oabvh render"), "{err}");
-    let Some(x) = xvfb() else { return };
+}
+
+fn no_adapter_is_a_clear_error() {
+    let x = xvfb();
     let out = viewer(&x, &["--frames", "1"])
         .env("WGPU_BACKEND", "dx12") // not compiled in on Linux: no adapter
         .output()
@@ -438,10 +445,8 @@ fn no_adapter_or_no_display_is_a_clear_error() {
     );
 }
 
-/// With no arguments `oabvh` is the viewer: without a display the viewer's error, under
-/// Xvfb a window named "oabvh" that Esc closes.
-#[test]
-fn no_arguments_opens_the_viewer() {
+/// With no arguments `oabvh` is the viewer: without a display the viewer's error.
+fn no_arguments_without_a_display_is_the_viewers_error() {
     let out = Command::new(env!("CARGO_BIN_EXE_oabvh"))
         .env_remove("DISPLAY")
         .env_remove("WAYLAND_DISPLAY")
@@ -449,11 +454,12 @@ fn no_arguments_opens_the_viewer() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot open a window"));
-    let Some(x) = xvfb() else { return };
-    if Command::new("xdotool").arg("version").output().is_err() {
-        skip("xdotool not available");
-        return;
-    }
+}
+
+/// With no arguments `oabvh` is the viewer: under Xvfb a window named "oabvh" that Esc
+/// closes.
+fn no_arguments_opens_the_viewer() {
+    let x = xvfb();
     let spawn = || {
         Command::new(env!("CARGO_BIN_EXE_oabvh"))
             .env("DISPLAY", &x.display)
@@ -484,10 +490,6 @@ fn no_arguments_opens_the_viewer() {
                 .unwrap()
                 .read_to_string(&mut err)
                 .unwrap();
-            if err.contains("no GPU adapter") {
-                skip(&err);
-                return;
-            }
             if err.contains("Failed to open connection to X server") && !retried {
                 retried = true;
                 std::thread::sleep(Duration::from_secs(1));
@@ -523,14 +525,13 @@ fn no_arguments_opens_the_viewer() {
 
 /// A bad file on the command line: the error on stderr and in the panel, the embedded
 /// teapot shown instead.
-#[test]
 fn a_bad_first_file_falls_back_to_the_teapot() {
-    let Some(x) = xvfb() else { return };
+    let x = xvfb();
     let bad = tmp("first-bad.obj");
     std::fs::write(&bad, "v 0 0 0\nf 1 2 3\n").unwrap();
     let shot = tmp("first-bad.png");
     let (b, s) = (bad.display().to_string(), shot.display().to_string());
-    let Some(out) = run(
+    let out = run(
         &x,
         &[
             &b,
@@ -541,9 +542,7 @@ fn a_bad_first_file_falls_back_to_the_teapot() {
             "--resolution",
             "0.5",
         ],
-    ) else {
-        return;
-    };
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("first-bad.obj:2:"), "{err}");
     let img = png(&shot);
@@ -553,4 +552,33 @@ fn a_bad_first_file_falls_back_to_the_teapot() {
         .filter(|p| p.0[0] > 200 && p.0[1] > 80 && p.0[1] < 140 && p.0[2] < 140)
         .count();
     assert!(red > 50, "no error text in the panel");
+}
+
+/// `render --gpu` gives the CPU's image (normals mode: ≥ 99.9 % of pixels identical).
+fn render_gpu_matches_cpu() {
+    let (c, g) = (tmp("cpu.png"), tmp("gpu.png"));
+    let (cs, gs) = (c.display().to_string(), g.display().to_string());
+    let render = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_oabvh"))
+            .arg("render")
+            .args(args)
+            .args(["--width", "128", "--height", "128"])
+            .output()
+            .unwrap()
+    };
+    let out = render(&["-o", &cs]);
+    assert!(out.status.success());
+    let out = render(&["--gpu", "-o", &gs]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("on gpu"));
+    let (a, b) = (png(&c), png(&g));
+    let same = a.pixels().zip(b.pixels()).filter(|(x, y)| x == y).count();
+    assert!(
+        same as f64 >= 0.999 * (128.0 * 128.0),
+        "{same} of 16384 pixels agree"
+    );
 }

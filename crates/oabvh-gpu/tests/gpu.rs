@@ -1,10 +1,13 @@
-//! The GPU renderer against the CPU renderer, on lavapipe in CI. Without an adapter each
-//! test says it skipped, unless `OABVH_REQUIRE_GPU=1`, when it fails.
+//! The GPU renderer against the CPU renderer, on lavapipe in CI. Without an adapter (or,
+//! for those that read them, the shared meshes) the tests are reported as ignored, unless
+//! `OABVH_REQUIRE_GPU=1` (`OABVH_REQUIRE_MESHES=1`), when they run and fail.
 
 #[path = "../../oabvh/tests/common/mod.rs"]
 mod common;
+mod harness;
 
 use common::{repo_mesh, shared_mesh};
+use harness::{trial, Need, GPU};
 use oabvh::glam::Vec3;
 use oabvh::layout::{Hulls, Node};
 use oabvh::mesh::{corrugated_roof, RoofParams};
@@ -12,18 +15,36 @@ use oabvh::rays::Camera;
 use oabvh::{build, Aabb, BuildOptions, Builder, Bvh, HullKind, Mesh};
 use oabvh_gpu::{render_gpu, shade_gpu, Gpu, GpuError, GpuScene};
 use oabvh_render::{render_cpu, shade_with, Frame, Mode, RenderOptions, Scene, ShadeParams};
+use std::process::ExitCode;
 
-fn gpu() -> Option<Gpu> {
-    match Gpu::new() {
-        Ok(g) => Some(g),
-        Err(e) => {
-            if std::env::var("OABVH_REQUIRE_GPU").as_deref() == Ok("1") {
-                panic!("{e} and OABVH_REQUIRE_GPU=1");
-            }
-            eprintln!("SKIPPED: {e}");
-            None
+/// The shared meshes' folder.
+static MESHES: Need = Need::new(
+    "../shared/meshes (set OABVH_MESHES)",
+    "OABVH_REQUIRE_MESHES",
+    || {
+        let dir = common::meshes_dir();
+        if dir.is_dir() {
+            Ok(())
+        } else {
+            Err(format!("{} is not a folder", dir.display()))
         }
-    }
+    },
+);
+
+fn main() -> ExitCode {
+    harness::run(vec![
+        trial!(gpu_agrees_with_cpu_on_bunny, GPU, MESHES),
+        trial!(gpu_agrees_with_cpu_on_sponza, GPU, MESHES),
+        trial!(gpu_agrees_with_cpu_on_the_roof, GPU),
+        trial!(every_mode_agrees_and_shades_alike, GPU),
+        trial!(too_deep_for_the_gpu_stack_is_an_error, GPU),
+        trial!(a_scene_beyond_the_buffer_limit_is_a_clear_error, GPU),
+        trial!(gpu_totals_match_the_records, GPU),
+    ])
+}
+
+fn gpu() -> Gpu {
+    Gpu::new().unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn scene(mesh: &Mesh, builder: Builder, hull: HullKind) -> Scene {
@@ -86,33 +107,25 @@ fn check_normals(g: &Gpu, mesh: &Mesh, what: &str) {
     }
 }
 
-#[test]
 fn gpu_agrees_with_cpu_on_bunny() {
-    let (Some(g), Some(m)) = (gpu(), shared_mesh("bunny.obj")) else {
-        return;
-    };
+    let (g, m) = (gpu(), shared_mesh("bunny.obj"));
     check_normals(&g, &m, "bunny");
 }
 
-#[test]
 fn gpu_agrees_with_cpu_on_sponza() {
-    let (Some(g), Some(m)) = (gpu(), shared_mesh("sponza.obj")) else {
-        return;
-    };
+    let (g, m) = (gpu(), shared_mesh("sponza.obj"));
     check_normals(&g, &m, "sponza");
 }
 
-#[test]
 fn gpu_agrees_with_cpu_on_the_roof() {
-    let Some(g) = gpu() else { return };
+    let g = gpu();
     check_normals(&g, &corrugated_roof(RoofParams::default()), "roof");
 }
 
 /// Every mode and option gives the CPU's records on the GPU, and the GPU's shade pass
 /// gives the CPU's colours for the same records.
-#[test]
 fn every_mode_agrees_and_shades_alike() {
-    let Some(g) = gpu() else { return };
+    let g = gpu();
     let m = repo_mesh("bunny-small.obj");
     for hull in [HullKind::Obb, HullKind::Aabb] {
         let s = scene(&m, Builder::Sah, hull);
@@ -178,9 +191,8 @@ fn every_mode_agrees_and_shades_alike() {
 
 /// A chain 300 deep, traced from its far end so that every level pushes: deeper than
 /// the GPU stack, so the GPU must say so rather than return a wrong image.
-#[test]
 fn too_deep_for_the_gpu_stack_is_an_error() {
-    let Some(g) = gpu() else { return };
+    let g = gpu();
     let n = 300u32;
     let tris: Vec<[Vec3; 3]> = (0..n)
         .map(|i| {
@@ -238,9 +250,7 @@ fn too_deep_for_the_gpu_stack_is_an_error() {
     }
 }
 
-#[test]
 fn a_scene_beyond_the_buffer_limit_is_a_clear_error() {
-    let Some(_) = gpu() else { return };
     let g = Gpu::with_storage_limit(64 << 10).unwrap();
     let m = repo_mesh("bunny-small.obj");
     let s = scene(&m, Builder::Ploc, HullKind::Obb);
@@ -258,9 +268,8 @@ fn a_scene_beyond_the_buffer_limit_is_a_clear_error() {
 }
 
 /// The totals the trace pass sums on the GPU equal the sums and maxima of its records.
-#[test]
 fn gpu_totals_match_the_records() {
-    let Some(g) = gpu() else { return };
+    let g = gpu();
     let m = repo_mesh("teapot.obj");
     let s = scene(&m, Builder::Ploc, HullKind::Obb);
     for mode in [Mode::Cost, Mode::Boxes, Mode::Brute] {

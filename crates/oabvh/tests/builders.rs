@@ -16,9 +16,11 @@ fn reference_refuses_large_meshes_clearly() {
         o.reference.max_triangles = 50;
         o
     };
-    let e = build(&m, &opts).unwrap_err().to_string();
+    let e = build(&m, &opts).unwrap_err();
+    assert!(matches!(e, oabvh::Error::Unsupported(_)), "{e:?}");
+    let e = e.to_string();
     assert!(
-        e.contains("at most 50") && e.contains("100") && e.contains("--builder ploc"),
+        e.contains("at most 50") && e.contains("100") && !e.contains("--"),
         "{e}"
     );
 }
@@ -242,17 +244,18 @@ fn broken_pieces_fail_validation() {
     fails(&lost, "triangles stored, mesh has", "repeated");
 }
 
+/// `opts` without reinsertion in PLOC's top.
+fn no_reinsertion(opts: &BuildOptions) -> BuildOptions {
+    let mut o = opts.clone();
+    o.top_split.reinsert = 0.0;
+    o
+}
+
 /// Reinsertion in PLOC's top: valid hierarchies, and with axis aligned boxes never a
-/// higher SAH cost (each move lowers the boxes' area or keeps it) on the in-repo
-/// meshes; on sponza, whose large floor and wall triangles the top places badly, a
-/// lower SAH cost and fewer tests per diffuse ray for both hulls.
+/// higher SAH cost (each move lowers the boxes' area or keeps it) on the in-repo meshes.
 #[test]
 fn reinsertion_lowers_the_cost() {
-    let none = |opts: &BuildOptions| {
-        let mut o = opts.clone();
-        o.top_split.reinsert = 0.0;
-        o
-    };
+    let none = no_reinsertion;
     let bunny = common::repo_mesh("bunny-small.obj");
     for m in [&bunny, &room(), &corrugated_roof(RoofParams::default())] {
         for hull in [HullKind::Aabb, HullKind::Obb] {
@@ -271,9 +274,15 @@ fn reinsertion_lowers_the_cost() {
             }
         }
     }
-    let Some(sponza) = common::shared_mesh("sponza.obj") else {
-        return;
-    };
+}
+
+/// Reinsertion in PLOC's top on sponza, whose large floor and wall triangles the top
+/// places badly: a lower SAH cost and fewer tests per diffuse ray for both hulls.
+#[test]
+#[cfg_attr(no_shared_meshes, ignore = "needs ../shared/meshes (set OABVH_MESHES)")]
+fn reinsertion_lowers_the_cost_on_sponza() {
+    let none = no_reinsertion;
+    let sponza = common::shared_mesh("sponza.obj");
     for hull in [HullKind::Aabb, HullKind::Obb] {
         let opts = BuildOptions::new(Builder::Ploc, hull);
         let with = build(&sponza, &opts).unwrap();

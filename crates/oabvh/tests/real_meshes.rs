@@ -64,28 +64,25 @@ fn small_bunny_all_builders() {
 }
 
 #[test]
+#[cfg_attr(no_shared_meshes, ignore = "needs ../shared/meshes (set OABVH_MESHES)")]
 fn bunny() {
-    let Some(m) = shared_mesh("bunny.obj") else {
-        return;
-    };
+    let m = shared_mesh("bunny.obj");
     assert_eq!(m.len(), 69_451);
     check_against_brute(&m, &rays_for(&m), &NO_REFERENCE);
 }
 
 #[test]
+#[cfg_attr(no_shared_meshes, ignore = "needs ../shared/meshes (set OABVH_MESHES)")]
 fn sponza() {
-    let Some(m) = shared_mesh("sponza.obj") else {
-        return;
-    };
+    let m = shared_mesh("sponza.obj");
     assert_eq!(m.len(), 66_454);
     check_against_brute(&m, &rays_for(&m), &NO_REFERENCE);
 }
 
 #[test]
+#[cfg_attr(no_shared_meshes, ignore = "needs ../shared/meshes (set OABVH_MESHES)")]
 fn curtains() {
-    let Some(m) = shared_mesh("curtains.obj") else {
-        return;
-    };
+    let m = shared_mesh("curtains.obj");
     assert_eq!(m.len(), 55_115);
     check_options_against_brute(
         &m,
@@ -97,10 +94,9 @@ fn curtains() {
 /// The reference builder on a slice of a real architectural mesh, where thin slanted
 /// polygons abound: the first 4,000 triangles of sponza.
 #[test]
+#[cfg_attr(no_shared_meshes, ignore = "needs ../shared/meshes (set OABVH_MESHES)")]
 fn sponza_slice_reference() {
-    let Some(m) = shared_mesh("sponza.obj") else {
-        return;
-    };
+    let m = shared_mesh("sponza.obj");
     let tris = m.triangles[..4000].to_vec();
     let slice = Mesh::new("sponza[..4000]", m.positions.clone(), tris).unwrap();
     check_against_brute(

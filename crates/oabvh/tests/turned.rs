@@ -125,9 +125,8 @@ fn turned_blocks_cost_what_unturned_ones_do() {
 }
 
 #[test]
+#[cfg_attr(no_shared_meshes, ignore = "needs ../shared/meshes (set OABVH_MESHES)")]
 fn turned_sponza_costs_what_the_unturned_one_does() {
-    let Some(m) = shared_mesh("sponza.obj") else {
-        return;
-    };
+    let m = shared_mesh("sponza.obj");
     check("sponza", &m, 48, 1.15);
 }

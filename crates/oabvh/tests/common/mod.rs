@@ -16,18 +16,15 @@ pub fn meshes_dir() -> PathBuf {
     }
 }
 
-/// Loads a shared mesh, or says it skipped (None) when the folder is absent — unless
-/// `OABVH_REQUIRE_MESHES=1`, when a missing mesh fails the test.
-pub fn shared_mesh(name: &str) -> Option<Mesh> {
+/// Loads a shared mesh; panics when it is missing. Tests that call this are ignored
+/// where the folder is absent: by `#[cfg_attr(no_shared_meshes, ignore = "…")]` (the
+/// library crate's build script sets the cfg) or by a harness that looks at run time.
+pub fn shared_mesh(name: &str) -> Mesh {
     let path = meshes_dir().join(name);
     if !path.exists() {
-        if std::env::var("OABVH_REQUIRE_MESHES").as_deref() == Ok("1") {
-            panic!("{} is missing and OABVH_REQUIRE_MESHES=1", path.display());
-        }
-        eprintln!("SKIPPED: {} not found (set OABVH_MESHES)", path.display());
-        return None;
+        panic!("{} is missing (set OABVH_MESHES)", path.display());
     }
-    Some(Mesh::load(&path).unwrap_or_else(|e| panic!("{e}")))
+    Mesh::load(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// A tiny mesh kept in the repository (in the library crate's `assets`; this file is
