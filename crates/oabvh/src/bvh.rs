@@ -28,7 +28,7 @@ impl HullKind {
 
 impl fmt::Display for HullKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 

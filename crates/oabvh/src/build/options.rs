@@ -52,7 +52,7 @@ impl Builder {
 
 impl fmt::Display for Builder {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 
@@ -95,7 +95,7 @@ impl ClusterBy {
 
 impl fmt::Display for ClusterBy {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 
@@ -150,7 +150,7 @@ impl Preset {
 
 impl fmt::Display for Preset {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 
@@ -311,19 +311,18 @@ impl BuildOptions {
         }
     }
 
-    /// The quickest build that still clusters: PLOC with a search radius of 2, clustered
-    /// by axis aligned boxes (oriented hulls, where asked for, fitted to that tree
-    /// afterwards) all the way to the root. For scenes rebuilt often.
+    /// A quicker build for scenes rebuilt often: PLOC with a search radius of 2,
+    /// clustered by axis aligned boxes (oriented hulls, where asked for, fitted to that
+    /// tree afterwards), the top split kept and no reinsertion. The top split stays:
+    /// clustering to the root instead saves little build time and leaves a tree that
+    /// needs up to a third more tests per ray (docs/levers.md).
     pub fn fast() -> Self {
         let mut o = Self::balanced();
         o.ploc = PlocConfig {
             radius: 2,
             cluster_by: ClusterBy::Aabb,
         };
-        o.top_split = TopSplitConfig {
-            fraction: 0.0,
-            reinsert: 0.0,
-        };
+        o.top_split.reinsert = 0.0;
         o
     }
 
