@@ -13,10 +13,10 @@
 //! let bvh = oabvh::build(&mesh, &BuildOptions::balanced())?;
 //! let wide = WideBvh::from_bvh(&bvh)?; // the 8-wide form the CPU traces fastest
 //!
-//! let c = mesh.bounds().center();
-//! let hit = wide.intersect(&Ray::new(c + Vec3::new(0.0, 0.0, 20.0), Vec3::NEG_Z));
-//! assert_eq!(hit, bvh.intersect(&Ray::new(c + Vec3::new(0.0, 0.0, 20.0), Vec3::NEG_Z)));
-//! println!("{hit:?}");
+//! let ray = Ray::new(mesh.bounds().center() + Vec3::new(0.0, 0.0, 20.0), Vec3::NEG_Z);
+//! let hit = wide.intersect(&ray).expect("the ray meets the teapot");
+//! assert_eq!(Some(hit), bvh.intersect(&ray)); // both forms give the same answer
+//! println!("triangle {} at t = {}", hit.prim, hit.t);
 //! # Ok::<(), oabvh::Error>(())
 //! ```
 //!
