@@ -1,4 +1,5 @@
-//! Morton codes: 21 bits per axis of each centroid within the centroids' bounding box.
+//! Morton codes: 21 bits per axis of each centroid on a cube grid over the centroids'
+//! bounding box.
 
 use crate::geom::Aabb;
 use glam::Vec3;
@@ -14,19 +15,26 @@ fn spread21(v: u64) -> u64 {
     x
 }
 
-/// The 63-bit Morton code of `p` in `bounds`.
+/// The 63-bit Morton code of `p` on a cube grid over `bounds`: every axis is scaled by the
+/// box's largest extent, so that a cell is a cube and neighbours in code order are near in
+/// space whatever the box's shape. Scaling each axis by its own extent would give a flat
+/// scene's height (a city's few metres) as many bits as its length (kilometres of
+/// streets): the top bits would sort by height, and PLOC's search window along the order
+/// would hold far-apart triangles of equal height (on a generated city, 1.16× the tests
+/// per ray). This is the uniform grid of Vinkler, Bittner and Havran, "Extended Morton
+/// Codes for High Performance Bounding Volume Hierarchy Construction", HPG 2017.
 pub(crate) fn code(p: Vec3, bounds: &Aabb) -> u64 {
-    let ext = bounds.extent();
-    let scale = |v: f32, lo: f32, e: f32| -> u64 {
-        if e > 0.0 {
-            (((v - lo) / e) * 2_097_151.0).clamp(0.0, 2_097_151.0) as u64
+    let side = bounds.extent().max_element();
+    let scale = |v: f32, lo: f32| -> u64 {
+        if side > 0.0 {
+            (((v - lo) / side) * 2_097_151.0).clamp(0.0, 2_097_151.0) as u64
         } else {
             0
         }
     };
-    let x = scale(p.x, bounds.min.x, ext.x);
-    let y = scale(p.y, bounds.min.y, ext.y);
-    let z = scale(p.z, bounds.min.z, ext.z);
+    let x = scale(p.x, bounds.min.x);
+    let y = scale(p.y, bounds.min.y);
+    let z = scale(p.z, bounds.min.z);
     spread21(x) | spread21(y) << 1 | spread21(z) << 2
 }
 
@@ -172,6 +180,26 @@ mod tests {
             .iter()
             .zip(&codes)
             .all(|(&i, &c)| c == code(pts[i as usize], &b) >> 21));
+    }
+
+    /// On a flat scene, the order follows the long axes first: a quarter of the order is
+    /// one quadrant of the ground, not a band of one height across all of it (what scaling
+    /// each axis by its own extent gives).
+    #[test]
+    fn flat_scenes_are_ordered_by_their_long_axes() {
+        let pts: Vec<Vec3> = (0..64 * 64 * 2)
+            .map(|i| {
+                let (x, z, y) = (i % 64, i / 64 % 64, i / 4096);
+                Vec3::new(x as f32 * 10.0, y as f32, z as f32 * 10.0)
+            })
+            .collect();
+        let order = sorted_order(&pts);
+        for quarter in order.chunks(order.len() / 4) {
+            let b =
+                Aabb::from_points(&quarter.iter().map(|&i| pts[i as usize]).collect::<Vec<_>>());
+            assert!(b.extent().x <= 320.0 && b.extent().z <= 320.0, "{b:?}");
+            assert_eq!(b.extent().y, 1.0, "{b:?}");
+        }
     }
 
     /// The bucket sort equals a comparison sort of the packed keys, ties (equal codes,
