@@ -41,6 +41,50 @@ enum Command {
     View(ViewArgs),
     /// Every builder × hull on each mesh: build time, SAH cost, tests and Mrays/s
     Bench(bench::BenchArgs),
+    /// Write a generated scene (a city, a box forest, machine parts) as an .obj file
+    Generate(GenerateArgs),
+}
+
+/// The generated scenes: parts standing at many angles.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Scene {
+    /// Buildings of 10–40 triangles in districts at their own yaw, on a huge ground
+    City,
+    /// Boxes at random rotations
+    Forest,
+    /// Plates with bosses and ribs, each part at a random rotation
+    Parts,
+}
+
+#[derive(Args)]
+struct GenerateArgs {
+    /// Which scene
+    scene: Scene,
+    /// Number of buildings, boxes or parts (default: 8000, 20000, 600)
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10_000_000))]
+    count: Option<u32>,
+    /// Seed of the random choices
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output .obj file
+    #[arg(short, long)]
+    out: PathBuf,
+}
+
+fn cmd_generate(a: GenerateArgs) -> Result<(), String> {
+    let count = |default: u32| a.count.unwrap_or(default) as usize;
+    let mesh = match a.scene {
+        Scene::City => oabvh::mesh::city(count(8000), a.seed),
+        Scene::Forest => oabvh::mesh::box_forest(count(20_000), a.seed),
+        Scene::Parts => oabvh::mesh::machine_parts(count(600), a.seed),
+    };
+    let fail = |e: std::io::Error| format!("{}: {e}", a.out.display());
+    let file = std::fs::File::create(&a.out).map_err(fail)?;
+    let mut out = std::io::BufWriter::new(file);
+    mesh.write_obj(&mut out).map_err(fail)?;
+    out.flush().map_err(fail)?;
+    eprintln!("{}: {} triangles", a.out.display(), mesh.len());
+    Ok(())
 }
 
 #[derive(Args)]
@@ -482,6 +526,7 @@ fn main() -> ExitCode {
         Some(Command::Render(a)) => render::cmd_render(a),
         Some(Command::View(a)) => cmd_view(a),
         Some(Command::Bench(a)) => bench::cmd_bench(a),
+        Some(Command::Generate(a)) => cmd_generate(a),
         None => cmd_view(ViewArgs {
             mesh: None,
             common: Common {

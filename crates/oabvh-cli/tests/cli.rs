@@ -528,6 +528,31 @@ fn errors_name_the_file_and_line_and_exit_1() {
         .contains("/no/such/mesh.obj"));
 }
 
+/// `generate` writes the library's scene as OBJ, the same triangles for the same seed,
+/// and a file it cannot write is an error that names it.
+#[test]
+fn generate_writes_the_scene_it_names() {
+    for (scene, count, want) in [
+        ("city", "60", oabvh::mesh::city(60, 4)),
+        ("forest", "60", oabvh::mesh::box_forest(60, 4)),
+        ("parts", "6", oabvh::mesh::machine_parts(6, 4)),
+    ] {
+        let file = tmp(&format!("{scene}.obj"));
+        let path = file.to_str().unwrap();
+        let out = oabvh(&[
+            "generate", scene, "--count", count, "--seed", "4", "-o", path,
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{out:?}");
+        let got = Mesh::load(&file).unwrap();
+        assert_eq!(got.positions, want.positions, "{scene}");
+        assert_eq!(got.triangles, want.triangles, "{scene}");
+    }
+    let out = oabvh(&["generate", "city", "-o", "/no/such/dir/city.obj"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("/no/such/dir/city.obj"), "{err}");
+}
+
 /// A reader that closes the pipe early (`oabvh bench … | head -1`) ends the process
 /// quietly: no panic on the next line written.
 #[cfg(unix)]

@@ -3,7 +3,9 @@
 mod common;
 use common::*;
 use oabvh::glam::Vec3;
-use oabvh::mesh::{corrugated_roof, random_soup, uv_sphere, RoofParams};
+use oabvh::mesh::{
+    box_forest, city, corrugated_roof, machine_parts, random_soup, uv_sphere, RoofParams,
+};
 use oabvh::rays::{random_rays, Camera};
 
 fn rays_for(mesh: &oabvh::Mesh, n: usize) -> Vec<oabvh::Ray> {
@@ -30,6 +32,81 @@ fn random_soup_matches_brute_force() {
 fn corrugated_roof_matches_brute_force() {
     let m = corrugated_roof(RoofParams::default());
     check_against_brute(&m, &rays_for(&m, 100_000), &ALL_CONFIGS);
+}
+
+#[test]
+fn city_matches_brute_force() {
+    let m = city(400, 3);
+    check_against_brute(&m, &rays_for(&m, 60_000), &ALL_CONFIGS);
+}
+
+#[test]
+fn box_forest_matches_brute_force() {
+    let m = box_forest(1500, 4);
+    check_against_brute(&m, &rays_for(&m, 60_000), &ALL_CONFIGS);
+}
+
+#[test]
+fn machine_parts_match_brute_force() {
+    let m = machine_parts(40, 5);
+    check_against_brute(&m, &rays_for(&m, 60_000), &ALL_CONFIGS);
+}
+
+/// The city holds every building asked for, each of 10 to 40 triangles, over a ground of
+/// four triangles that reach past every building; the other scenes hold what their
+/// documents say. All are the same for the same seed and differ for another.
+#[test]
+fn generated_scenes_hold_what_they_promise() {
+    let c = city(1000, 9);
+    assert_eq!(c.name, "<city 1000>");
+    let buildings = c.len() - 4;
+    assert!(
+        (10 * 1000..=40 * 1000).contains(&buildings),
+        "{buildings} building triangles"
+    );
+    let ground: f32 = (0..4)
+        .map(|i| {
+            let [a, b, c] = c.triangle(i);
+            (b - a).cross(c - a).length() / 2.0
+        })
+        .sum();
+    let b = c.bounds();
+    let footprint = (b.max.x - b.min.x) * (b.max.z - b.min.z);
+    assert!(
+        (ground - footprint).abs() < 1e-3 * footprint,
+        "{ground} {footprint}"
+    );
+    assert_eq!(box_forest(100, 1).len(), 1200);
+    let parts = machine_parts(50, 2);
+    assert!(
+        (50 * 100..=50 * 300).contains(&parts.len()),
+        "{}",
+        parts.len()
+    );
+    for (a, b, other) in [
+        (city(300, 1), city(300, 1), city(300, 2)),
+        (box_forest(300, 1), box_forest(300, 1), box_forest(300, 2)),
+        (
+            machine_parts(20, 1),
+            machine_parts(20, 1),
+            machine_parts(20, 2),
+        ),
+    ] {
+        assert_eq!(a.positions, b.positions);
+        assert_eq!(a.triangles, b.triangles);
+        assert_ne!(a.positions, other.positions);
+    }
+}
+
+/// A mesh written as OBJ reads back as the same positions and triangles, bit for bit.
+#[test]
+fn written_obj_reads_back_exactly() {
+    let m = city(200, 6);
+    let mut bytes = Vec::new();
+    m.write_obj(&mut bytes).unwrap();
+    let back = oabvh::Mesh::from_obj_bytes("city.obj", &bytes).unwrap();
+    assert_eq!(back.positions, m.positions);
+    assert_eq!(back.triangles, m.triangles);
 }
 
 /// PLOC with its top split at other fractions than the default (0: clustering to the

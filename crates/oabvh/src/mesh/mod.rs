@@ -3,8 +3,10 @@
 mod generate;
 mod obj;
 mod ply;
+mod scenes;
 
 pub use generate::{clutter_room, corrugated_roof, random_soup, uv_sphere, RoofParams};
+pub use scenes::{box_forest, city, machine_parts};
 
 use crate::error::{Error, InputError};
 use crate::geom::Aabb;
@@ -95,6 +97,21 @@ impl Mesh {
     pub fn embedded() -> Self {
         Self::from_obj_bytes("<embedded teapot>", EMBEDDED_TEAPOT.as_bytes())
             .expect("the embedded teapot parses")
+    }
+
+    /// Writes the mesh as Wavefront OBJ: one `v` line per position and one `f` line per
+    /// triangle, in order, so that [`Mesh::load`] reads back the same triangles with the
+    /// same numbers. Coordinates are written in the shortest form that reads back exactly.
+    pub fn write_obj(&self, mut out: impl std::io::Write) -> std::io::Result<()> {
+        let name = self.name.replace(['\n', '\r'], " ");
+        writeln!(out, "# {name} ({} triangles)", self.len())?;
+        for p in &self.positions {
+            writeln!(out, "v {} {} {}", p.x, p.y, p.z)?;
+        }
+        for [a, b, c] in &self.triangles {
+            writeln!(out, "f {} {} {}", a + 1, b + 1, c + 1)?;
+        }
+        Ok(())
     }
 
     /// Number of triangles.
