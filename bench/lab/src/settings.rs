@@ -98,7 +98,9 @@ mod tests {
         assert_eq!(s.build.hull, HullKind::Aabb);
         assert_eq!(s.build.ploc.radius, 4);
         assert_eq!(s.build.ploc.cluster_by, ClusterBy::Aabb);
-        assert_eq!(s.build.top_split.fraction, 0.0);
+        let fast = oabvh::BuildOptions::fast();
+        assert_eq!(s.build.top_split.fraction, fast.top_split.fraction);
+        assert_eq!(s.build.top_split.reinsert, 0.0);
         assert_eq!(s.wide.max_leaf, 4);
         assert_eq!(parse("").unwrap().build.builder, Builder::Ploc);
     }
