@@ -133,8 +133,8 @@ fn ploc_top_split_reaches_the_builder() {
         )
     };
     let default = built(&[]);
-    assert_eq!(default.0, 0.25);
-    assert_eq!(default, built(&["--ploc-top-split", "0.25"]));
+    assert_eq!(default.0, 0.5);
+    assert_eq!(default, built(&["--ploc-top-split", "0.5"]));
     let (none, all) = (
         built(&["--ploc-top-split", "0"]),
         built(&["--ploc-top-split", "1"]),
@@ -142,7 +142,7 @@ fn ploc_top_split_reaches_the_builder() {
     assert_eq!((none.0, all.0), (0.0, 1.0));
     assert!(
         none.1 != default.1 && all.1 != default.1,
-        "top splits 0, 0.25 and 1 gave SAH costs {}, {} and {}",
+        "top splits 0, 0.5 and 1 gave SAH costs {}, {} and {}",
         none.1,
         default.1,
         all.1

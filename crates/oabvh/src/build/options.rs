@@ -206,7 +206,7 @@ pub struct TopSplitConfig {
 impl Default for TopSplitConfig {
     fn default() -> Self {
         Self {
-            fraction: 0.25,
+            fraction: 0.5,
             reinsert: 0.2,
         }
     }
@@ -313,7 +313,8 @@ impl BuildOptions {
 
     /// A quicker build for scenes rebuilt often: PLOC with a search radius of 2,
     /// clustered by axis aligned boxes (oriented hulls, where asked for, fitted to that
-    /// tree afterwards), the top split kept and no reinsertion. The top split stays:
+    /// tree afterwards), the top split over a quarter of the triangles (the balanced
+    /// preset's half costs build time) and no reinsertion. The top split stays:
     /// clustering to the root instead saves little build time and leaves a tree that
     /// needs up to a third more tests per ray (docs/levers.md).
     pub fn fast() -> Self {
@@ -322,7 +323,10 @@ impl BuildOptions {
             radius: 2,
             cluster_by: ClusterBy::Aabb,
         };
-        o.top_split.reinsert = 0.0;
+        o.top_split = TopSplitConfig {
+            fraction: 0.25,
+            reinsert: 0.0,
+        };
         o
     }
 
