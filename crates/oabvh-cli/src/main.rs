@@ -41,7 +41,7 @@ enum Command {
     View(ViewArgs),
     /// Every builder × hull on each mesh: build time, SAH cost, tests and Mrays/s
     Bench(bench::BenchArgs),
-    /// Write a generated scene (a city, a box forest, machine parts) as an .obj file
+    /// Write a generated scene (a city, a box forest, machine parts, a roof) as an .obj file
     Generate(GenerateArgs),
 }
 
@@ -54,6 +54,8 @@ enum Scene {
     Forest,
     /// Plates with bosses and ribs, each part at a random rotation
     Parts,
+    /// The corrugated roof of thin slanted strips (no count or seed)
+    Roof,
 }
 
 #[derive(Args)]
@@ -77,6 +79,7 @@ fn cmd_generate(a: GenerateArgs) -> Result<(), String> {
         Scene::City => oabvh::mesh::city(count(8000), a.seed),
         Scene::Forest => oabvh::mesh::box_forest(count(20_000), a.seed),
         Scene::Parts => oabvh::mesh::machine_parts(count(600), a.seed),
+        Scene::Roof => oabvh::mesh::corrugated_roof(oabvh::mesh::RoofParams::default()),
     };
     let fail = |e: std::io::Error| format!("{}: {e}", a.out.display());
     let file = std::fs::File::create(&a.out).map_err(fail)?;

@@ -536,6 +536,11 @@ fn generate_writes_the_scene_it_names() {
         ("city", "60", oabvh::mesh::city(60, 4)),
         ("forest", "60", oabvh::mesh::box_forest(60, 4)),
         ("parts", "6", oabvh::mesh::machine_parts(6, 4)),
+        (
+            "roof",
+            "1",
+            oabvh::mesh::corrugated_roof(oabvh::mesh::RoofParams::default()),
+        ),
     ] {
         let file = tmp(&format!("{scene}.obj"));
         let path = file.to_str().unwrap();
