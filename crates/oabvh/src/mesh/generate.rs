@@ -75,6 +75,17 @@ pub fn random_soup(count: usize, seed: u64, extent: f32, size: f32) -> Mesh {
     }
 }
 
+/// The six faces of a cube whose corner i has x, y, z from bits 0, 1, 2 of i, each as
+/// its four corners in order around it.
+pub(super) const CUBE_FACES: [[usize; 4]; 6] = [
+    [0, 1, 3, 2],
+    [4, 6, 7, 5],
+    [0, 4, 5, 1],
+    [2, 3, 7, 6],
+    [0, 2, 6, 4],
+    [1, 5, 7, 3],
+];
+
 /// A closed cubic room of side 10 (each wall two triangles) holding `count` small random
 /// triangles ([`random_soup`], at most 0.8 across) and two large slanted triangles across
 /// it: large triangles over small geometry, as in architectural scenes, where spatial
@@ -92,14 +103,7 @@ pub fn clutter_room(count: usize, seed: u64) -> Mesh {
         Vec3::new(0.5, 6.0, 9.5),
         Vec3::new(8.0, 9.5, 4.0),
     ]);
-    for [a, b, c, d] in [
-        [0, 1, 3, 2],
-        [4, 6, 7, 5],
-        [0, 4, 5, 1],
-        [2, 3, 7, 6],
-        [0, 2, 6, 4],
-        [1, 5, 7, 3],
-    ] {
+    for [a, b, c, d] in CUBE_FACES.map(|f| f.map(|i| i as u32)) {
         m.triangles.push([base + a, base + b, base + c]);
         m.triangles.push([base + a, base + c, base + d]);
     }

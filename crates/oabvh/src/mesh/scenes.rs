@@ -32,14 +32,7 @@ impl Sink {
     fn cuboid(&mut self, at: Vec3, half: Vec3, rot: Mat3) {
         let corner =
             |i: usize| at + rot * (half * Vec3::new(sign(i & 1), sign(i & 2), sign(i & 4)));
-        for face in [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ] {
+        for face in super::generate::CUBE_FACES {
             self.quad(face.map(corner));
         }
     }
