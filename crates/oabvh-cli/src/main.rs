@@ -62,8 +62,9 @@ enum Scene {
 struct GenerateArgs {
     /// Which scene
     scene: Scene,
-    /// Number of buildings, boxes or parts (default: 8000, 20000, 600)
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10_000_000))]
+    /// Number of buildings, boxes or parts (default: 8000, 20000, 600; at most 1,000,000,
+    /// 2,000,000, 100,000, about 25 million triangles each)
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     count: Option<u32>,
     /// Seed of the random choices
     #[arg(long, default_value_t = 1)]
@@ -74,11 +75,15 @@ struct GenerateArgs {
 }
 
 fn cmd_generate(a: GenerateArgs) -> Result<(), String> {
-    let count = |default: u32| a.count.unwrap_or(default) as usize;
+    // (default, most): the most keeps a scene to about 25 million triangles.
+    let count = |(default, most): (u32, u32)| match a.count.unwrap_or(default) {
+        n if n <= most => Ok(n as usize),
+        n => Err(format!("--count {n}: this scene takes at most {most}")),
+    };
     let mesh = match a.scene {
-        Scene::City => oabvh::mesh::city(count(8000), a.seed),
-        Scene::Forest => oabvh::mesh::box_forest(count(20_000), a.seed),
-        Scene::Parts => oabvh::mesh::machine_parts(count(600), a.seed),
+        Scene::City => oabvh::mesh::city(count((8000, 1_000_000))?, a.seed),
+        Scene::Forest => oabvh::mesh::box_forest(count((20_000, 2_000_000))?, a.seed),
+        Scene::Parts => oabvh::mesh::machine_parts(count((600, 100_000))?, a.seed),
         Scene::Roof => oabvh::mesh::corrugated_roof(oabvh::mesh::RoofParams::default()),
     };
     let fail = |e: std::io::Error| format!("{}: {e}", a.out.display());

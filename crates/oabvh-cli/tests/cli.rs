@@ -552,6 +552,22 @@ fn generate_writes_the_scene_it_names() {
         assert_eq!(got.positions, want.positions, "{scene}");
         assert_eq!(got.triangles, want.triangles, "{scene}");
     }
+    let big = tmp("too-many-parts.obj");
+    let out = oabvh(&[
+        "generate",
+        "parts",
+        "--count",
+        "100001",
+        "-o",
+        big.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(!big.exists(), "nothing is written for a refused count");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.contains("--count 100001: this scene takes at most 100000"),
+        "{err}"
+    );
     let out = oabvh(&["generate", "city", "-o", "/no/such/dir/city.obj"]);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8(out.stderr).unwrap();
