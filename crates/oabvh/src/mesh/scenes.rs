@@ -104,6 +104,7 @@ pub fn city(buildings: usize, seed: u64) -> Mesh {
             (at, rng.range(0.0, FRAC_PI_2))
         })
         .collect();
+    let nearest = Nearest::new(districts.iter().map(|d| d.0).collect(), half);
     let mut sink = Sink::default();
     let ground = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
         .map(|(x, z)| Vec3::new(x * 1.1 * half, 0.0, z * 1.1 * half));
@@ -121,11 +122,8 @@ pub fn city(buildings: usize, seed: u64) -> Mesh {
             break;
         }
         let p = Vec3::new(rng.range(-half, half), 0.0, rng.range(-half, half));
-        let (d, (origin, yaw)) = districts
-            .iter()
-            .enumerate()
-            .min_by(|a, b| a.1 .0.distance(p).total_cmp(&b.1 .0.distance(p)))
-            .expect("at least one district");
+        let d = nearest.of(p);
+        let (origin, yaw) = &districts[d];
         // The lot on the district's grid that holds p.
         let to_grid = Mat3::from_rotation_y(-yaw);
         let g = to_grid * (p - *origin) / LOT;
@@ -144,6 +142,72 @@ pub fn city(buildings: usize, seed: u64) -> Mesh {
         placed += 1;
     }
     sink.into_mesh(format!("<city {placed}>"))
+}
+
+/// The nearest of a set of points in the XZ plane within ±`half`, found through a grid of
+/// about one point per cell, so that a city of a million buildings is placed in seconds.
+/// The answer is the brute-force one: the least distance, the lowest index among equals.
+struct Nearest {
+    points: Vec<Vec3>,
+    /// Indices of the points in each cell, row-major.
+    cells: Vec<Vec<u32>>,
+    side: usize,
+    lo: f32,
+    cell: f32,
+}
+
+impl Nearest {
+    fn new(points: Vec<Vec3>, half: f32) -> Self {
+        let side = (points.len() as f32).sqrt().ceil().max(1.0) as usize;
+        let cell = (2.0 * half / side as f32).max(f32::MIN_POSITIVE);
+        let mut n = Nearest {
+            points: Vec::new(),
+            cells: vec![Vec::new(); side * side],
+            side,
+            lo: -half,
+            cell,
+        };
+        for (i, p) in points.iter().enumerate() {
+            let (u, v) = n.cell_of(*p);
+            n.cells[v * side + u].push(i as u32);
+        }
+        n.points = points;
+        n
+    }
+
+    fn cell_of(&self, p: Vec3) -> (usize, usize) {
+        let at = |x: f32| (((x - self.lo) / self.cell) as usize).min(self.side - 1);
+        (at(p.x), at(p.z))
+    }
+
+    /// The index of the point nearest `p`: rings of cells around p's cell are searched
+    /// until no unsearched cell can hold a nearer point.
+    fn of(&self, p: Vec3) -> usize {
+        let (u, v) = self.cell_of(p);
+        let mut best = (f32::INFINITY, usize::MAX);
+        for ring in 0..self.side {
+            // Every cell outside this ring is at least `ring` cells away from p's cell.
+            if best.0 < ring.saturating_sub(1) as f32 * self.cell {
+                break;
+            }
+            let (u0, u1) = (u.saturating_sub(ring), (u + ring).min(self.side - 1));
+            let (v0, v1) = (v.saturating_sub(ring), (v + ring).min(self.side - 1));
+            for cv in v0..=v1 {
+                for cu in u0..=u1 {
+                    if cu.abs_diff(u).max(cv.abs_diff(v)) != ring {
+                        continue;
+                    }
+                    for &i in &self.cells[cv * self.side + cu] {
+                        let d = self.points[i as usize].distance(p);
+                        if (d, i as usize) < best {
+                            best = (d, i as usize);
+                        }
+                    }
+                }
+            }
+        }
+        best.1
+    }
 }
 
 /// One building of [`city`] at `centre`, turned by `yaw` about +Y.
@@ -252,5 +316,31 @@ fn part(sink: &mut Sink, rng: &mut Rng, at: Vec3, rot: Mat3) {
             Vec3::new(off * plate.x, plate.y + 0.5, 0.0)
         };
         sink.cuboid(place(local), half, rot);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The grid's nearest point is brute force's, ties to the lower index included.
+    #[test]
+    fn nearest_equals_brute_force() {
+        let mut rng = Rng::new(5);
+        for count in [1, 2, 7, 150, 1000] {
+            let mut pts: Vec<Vec3> = (0..count)
+                .map(|_| Vec3::new(rng.range(-50.0, 50.0), 0.0, rng.range(-50.0, 50.0)))
+                .collect();
+            // A duplicate: equal distances go to the lower index.
+            pts.push(pts[0]);
+            let grid = Nearest::new(pts.clone(), 50.0);
+            for _ in 0..2000 {
+                let p = Vec3::new(rng.range(-50.0, 50.0), 0.0, rng.range(-50.0, 50.0));
+                let want = (0..pts.len())
+                    .min_by(|&a, &b| pts[a].distance(p).total_cmp(&pts[b].distance(p)))
+                    .unwrap();
+                assert_eq!(grid.of(p), want, "{count} points, query {p}");
+            }
+        }
     }
 }
