@@ -91,6 +91,15 @@ fn curtains() {
     );
 }
 
+/// A city whose walls stand at many angles (Sionna RT's Florence).
+#[test]
+#[cfg_attr(no_shared_meshes, ignore = "needs ../shared/meshes (set OABVH_MESHES)")]
+fn florence() {
+    let m = shared_mesh("florence.obj");
+    assert_eq!(m.len(), 35_373);
+    check_against_brute(&m, &rays_for(&m), &NO_REFERENCE);
+}
+
 /// The reference builder on a slice of a real architectural mesh, where thin slanted
 /// polygons abound: the first 4,000 triangles of sponza.
 #[test]
