@@ -52,8 +52,8 @@ fn machine_parts_match_brute_force() {
     check_against_brute(&m, &rays_for(&m, 60_000), &ALL_CONFIGS);
 }
 
-/// The city holds every building asked for, each of 10 to 40 triangles, over a ground of
-/// four triangles that reach past every building; the other scenes hold what their
+/// The city holds every building asked for, 10 to 40 triangles apiece on average, over a
+/// ground of four triangles that reach past every building; the other scenes hold what their
 /// documents say. All are the same for the same seed and differ for another.
 #[test]
 fn generated_scenes_hold_what_they_promise() {
