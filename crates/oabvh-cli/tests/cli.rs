@@ -528,6 +528,39 @@ fn errors_name_the_file_and_line_and_exit_1() {
         .contains("/no/such/mesh.obj"));
 }
 
+/// `build --json` describes the wide form the mesh is traced through: the corrugated roof's
+/// oriented hierarchy rotates most wide nodes, an axis aligned one none, and the counts
+/// agree with the library's.
+#[test]
+fn build_reports_the_wide_form() {
+    let roof = tmp("wide-roof.obj");
+    let path = roof.to_str().unwrap();
+    assert_eq!(
+        oabvh(&["generate", "roof", "-o", path]).status.code(),
+        Some(0)
+    );
+    let mesh = Mesh::load(&roof).unwrap();
+    for (hull, kind) in [
+        ("obb", oabvh::HullKind::Obb),
+        ("aabb", oabvh::HullKind::Aabb),
+    ] {
+        let v = build_json(path, &["--hull", hull]);
+        let w = &v["wide"];
+        let bvh = oabvh::build(&mesh, &oabvh::BuildOptions::balanced().with_hull(kind)).unwrap();
+        let want = oabvh::WideBvh::from_bvh(&bvh).unwrap().stats();
+        assert_eq!(w["nodes"], want.nodes, "{hull}: {w}");
+        assert_eq!(w["rotated_nodes"], want.rotated_nodes, "{hull}: {w}");
+        assert_eq!(w["leaves"], want.leaves, "{hull}: {w}");
+        assert_eq!(w["memory_bytes"], want.bytes, "{hull}: {w}");
+        let (nodes, rotated) = (want.nodes, want.rotated_nodes);
+        match kind {
+            oabvh::HullKind::Obb => assert!(2 * rotated > nodes, "{hull}: {w}"),
+            oabvh::HullKind::Aabb => assert_eq!(rotated, 0, "{hull}: {w}"),
+        }
+        assert!(w["collapse_ms"].as_f64().unwrap() > 0.0, "{w}");
+    }
+}
+
 /// `generate` writes the library's scene as OBJ, the same triangles for the same seed,
 /// and a file it cannot write is an error that names it.
 #[test]
