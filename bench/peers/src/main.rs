@@ -173,7 +173,7 @@ fn obvhs_tris(mesh: &Mesh) -> Vec<obvhs::triangle::Triangle> {
 }
 
 /// Timing rounds: each round times every tracer on every ray set in turn, so that a
-/// drift of this machine's speed while a mesh is measured reaches all tracers alike
+/// drift of the machine's speed while a mesh is measured reaches all tracers alike
 /// instead of the few timed during it; the fastest pass of all rounds is reported.
 const ROUNDS: usize = 5;
 
