@@ -379,10 +379,10 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
         )
     })?;
     let s = bvh.stats();
+    // The tracing form, described beside the binary hierarchy. A hierarchy it cannot take
+    // (beyond its triangle limit) is still built and saved, with the reason reported.
     let t = Instant::now();
-    let wide = oabvh::WideBvh::from_bvh(&bvh).map_err(|e| format!("{}: {e}", a.mesh.display()))?;
-    let collapse_ms = t.elapsed().as_secs_f64() * 1e3;
-    let w = wide.stats();
+    let wide = oabvh::WideBvh::from_bvh(&bvh).map(|w| (w.stats(), t.elapsed().as_secs_f64() * 1e3));
     if let Some(out) = &a.output {
         oabvh::io::save(&bvh, out).map_err(|e| e.to_string())?;
     }
@@ -401,15 +401,18 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
             ("threads", json!(threads)),
             (
                 "wide",
-                json!({
-                    "nodes": w.nodes,
-                    "rotated_nodes": w.rotated_nodes,
-                    "leaves": w.leaves,
-                    "mean_leaf": w.mean_leaf,
-                    "mean_children": w.mean_children,
-                    "memory_bytes": w.bytes,
-                    "collapse_ms": collapse_ms,
-                }),
+                match &wide {
+                    Ok((w, collapse_ms)) => json!({
+                        "nodes": w.nodes,
+                        "rotated_nodes": w.rotated_nodes,
+                        "leaves": w.leaves,
+                        "mean_leaf": w.mean_leaf,
+                        "mean_children": w.mean_children,
+                        "memory_bytes": w.bytes,
+                        "collapse_ms": collapse_ms,
+                    }),
+                    Err(e) => json!({ "error": e.to_string() }),
+                },
             ),
         ] {
             v.insert(k.into(), x);
@@ -430,14 +433,17 @@ fn cmd_build(a: BuildArgs) -> Result<(), String> {
             opts.builder, opts.hull, a.tuning.preset, s.nodes, s.leaves, s.depth
         );
         println!("SAH cost   {:.3}", s.sah_cost);
-        println!(
-            "wide form  {} nodes ({} rotated), {} leaves of {:.1} triangles on average, {:.1} MB",
-            w.nodes,
-            w.rotated_nodes,
-            w.leaves,
-            w.mean_leaf,
-            w.bytes as f64 / 1e6
-        );
+        match &wide {
+            Ok((w, _)) => println!(
+                "wide form  {} nodes ({} rotated), {} leaves of {:.1} triangles on average, {:.1} MB",
+                w.nodes,
+                w.rotated_nodes,
+                w.leaves,
+                w.mean_leaf,
+                w.bytes as f64 / 1e6
+            ),
+            Err(e) => println!("wide form  not made: {e}"),
+        }
         println!("build      {:.1} ms on {} threads", build_ms, threads);
         if let Some(out) = &a.output {
             println!("saved      {}", out.display());
